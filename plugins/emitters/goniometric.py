@@ -55,35 +55,80 @@ LUMENS_PER_WATT = 683.0
 
 # ---- the table over the whole sphere (numpy, at load time) -------------------------------
 
-def _unfold_phi(horizontal, symmetry):
-    """Horizontal angles over [0, 360] and, for each, the file angle it mirrors."""
-    h = np.asarray(horizontal, dtype=np.float64)
-    if symmetry == "axial":
-        return np.array([0.0, 360.0]), np.array([0.0, 0.0])
-    if symmetry == "quadrant":
-        full = np.concatenate([h, 180 - h[::-1], 180 + h, 360 - h[::-1]])
-    elif symmetry == "bilateral":
-        full = np.concatenate([h, 360 - h[::-1]])
-    else:
-        full = h
-    full = np.unique(np.round(full, 9))
-    if symmetry == "none":
-        return full, full
-    mirrored = np.where(full <= 180, full, 360 - full)            # about the 0-180 plane
-    if symmetry == "quadrant":
-        mirrored = np.where(mirrored <= 90, mirrored, 180 - mirrored)  # and the 90-270 plane
-    return full, mirrored
+# Each photometric type's spherical frame: for the frame's x, y and z axes, the local axis
+# (index, sign) each one is. theta is measured from the frame's z (the type's polar axis),
+# phi from its x toward its y. Local +z is the light's axis (`to_world` aims it), +y the
+# luminaire's up in a look-at (Mitsuba's look_at maps local +x to the left).
+FRAMES = {"C": ((0, 1), (1, -1), (2, 1)),   # polar axis = nadir; H = 0 along +x, H = 90 along -y
+          "B": ((2, 1), (1, 1), (0, -1)),   # polar axis = right (H = 90); V = 0 the beam, V = 90 up
+          "A": ((2, 1), (0, -1), (1, 1))}   # polar axis = up (V = 90); H = 0 the beam, H = 90 right
+
+
+def _fold_c(phi, first, last):
+    """The file's horizontal angle that type C angle phi (0-360) mirrors, for a file whose
+    horizontal angles run first-last (LM-63's symmetry forms)."""
+    if last == 0:
+        return np.zeros_like(phi)
+    if first == 90:                                       # bilateral about the 90-270 plane
+        return np.where(phi < 90, 180 - phi, np.where(phi > 270, 540 - phi, phi))
+    if last == 360:
+        return phi
+    folded = np.where(phi <= 180, phi, 360 - phi)         # about the 0-180 plane
+    return folded if last == 180 else np.where(folded <= 90, folded, 180 - folded)
+
+
+def _unfold(angles, full_turn):
+    """Angles over the whole range and the file angle each mirrors: type C horizontal
+    angles over 0-360, type A/B angles over -90..90 (mirrored about 0 when they start at 0)."""
+    h = np.asarray(angles, dtype=np.float64)
+    if full_turn:
+        first, last = float(h[0]), float(h[-1])
+        if last == 0:
+            return np.array([0.0, 360.0]), np.array([0.0, 0.0])
+        images = np.concatenate([h, 180 - h, 360 - h, 180 + h, 540 - h, [0.0, 360.0]])
+        full = np.unique(np.round(images[(images >= 0) & (images <= 360)], 9))
+        keep = np.isin(np.round(_fold_c(full, first, last), 6), np.round(h, 6))
+        full = full[keep | (full == 0) | (full == 360)]     # 0/360 mirror 180 in a 90-270 file
+        return full, _fold_c(full, first, last)
+    if h[0] == 0:
+        full = np.unique(np.concatenate([-h, h]))
+        return full, np.abs(full)
+    return h, h
+
+
+def _rows_at(nodes, rows, x):
+    """rows (one per node) linearly interpolated at x: exact at the nodes, and the mirror
+    image of the file's piecewise-linear rows elsewhere."""
+    nodes = np.asarray(nodes, dtype=np.float64)
+    if len(nodes) == 1:
+        return np.repeat(rows[:1], len(x), axis=0)
+    i = np.clip(np.searchsorted(nodes, x, side="right") - 1, 0, len(nodes) - 2)
+    t = np.clip((x - nodes[i]) / (nodes[i + 1] - nodes[i]), 0.0, 1.0)[:, None]
+    return (1 - t) * rows[i] + t * rows[i + 1]
 
 
 def full_table(photometry):
-    """(theta, phi, values): degrees, and candela values[phi, theta] on the whole phi circle."""
-    theta = np.asarray(photometry.vertical, dtype=np.float64)
-    phi, mirrored = _unfold_phi(photometry.horizontal, photometry.symmetry)
-    columns = np.searchsorted(photometry.horizontal, mirrored - 1e-6)
-    values = np.array(photometry.candela, dtype=np.float64)[columns]
-    values[[0, -1]] = 0.5 * (values[0] + values[-1])          # phi = 0 and 360 are one plane
+    """(theta, phi, values) in the photometric type's frame (FRAMES): degrees, and candela
+    values[phi, theta] over the whole measured range, symmetries unfolded by mirroring."""
+    kind = photometry.photometric_type
+    candela = np.array(photometry.candela, dtype=np.float64)
+    if kind == "C":
+        theta = np.asarray(photometry.vertical, dtype=np.float64)
+        phi, mirrored = _unfold(photometry.horizontal, full_turn=True)
+        values = _rows_at(photometry.horizontal, candela, mirrored)
+        values[[0, -1]] = 0.5 * (values[0] + values[-1])      # phi = 0 and 360 are one plane
+    else:
+        h, h_src = _unfold(photometry.horizontal, full_turn=False)
+        v, v_src = _unfold(photometry.vertical, full_turn=False)
+        grid = _rows_at(photometry.horizontal, candela, h_src)             # [H, V] over -90..90
+        grid = _rows_at(photometry.vertical, grid.T, v_src).T
+        if kind == "B":       # polar angle 90 - H, azimuth V
+            theta, phi, values = 90 - h[::-1], v, grid[::-1].T
+        else:                 # A: polar angle 90 - V, azimuth H
+            theta, phi, values = 90 - v[::-1], h, grid[:, ::-1]
+        values = np.ascontiguousarray(values)
     for pole in np.flatnonzero((theta == 0) | (theta == 180)):
-        values[:, pole] = np.trapezoid(values[:, pole], phi) / 360.0
+        values[:, pole] = np.trapezoid(values[:, pole], phi) / (phi[-1] - phi[0])
     return theta, phi, values
 
 
@@ -115,11 +160,22 @@ def _interval(nodes, count, x):
     return mi.math.find_interval(count, lambda i: pl.lookup(nodes, i) <= x)
 
 
-def _angles(d):
-    """(theta, phi) in radians of a unit local direction, phi in [0, 2 pi)."""
-    theta = dr.acos(dr.clip(d.z, -1.0, 1.0))
-    phi = dr.atan2(-d.y, d.x)
-    return theta, dr.select(phi < 0, phi + dr.two_pi, phi)
+def _angles(d, frame, full_turn):
+    """(theta, phi) in radians of a unit local direction in a FRAMES frame; phi in [0, 2 pi)
+    for a full turn (type C), in (-pi, pi] otherwise."""
+    x, y, z = (sign * d[axis] for axis, sign in frame)
+    theta = dr.acos(dr.clip(z, -1.0, 1.0))
+    phi = dr.atan2(y, x)
+    return theta, dr.select(phi < 0, phi + dr.two_pi, phi) if full_turn else phi
+
+
+def _direction(sin_theta, cos_theta, phi, frame):
+    """The local direction with angles (theta, phi) in a FRAMES frame."""
+    sin_phi, cos_phi = dr.sincos(phi)
+    local = [None, None, None]
+    for (axis, sign), value in zip(frame, (sin_theta * cos_phi, sin_theta * sin_phi, cos_theta)):
+        local[axis] = sign * value
+    return mi.Vector3f(*local)
 
 
 class Goniometric(pl.PointLight):
@@ -132,12 +188,16 @@ class Goniometric(pl.PointLight):
         if units not in ("candela", "watts"):
             raise ShadelabError(f"goniometric: units must be 'candela' or 'watts', not '{units}'")
         scale = float(props.get("scale", 1.0)) / (LUMENS_PER_WATT if units == "watts" else 1.0)
+        scale *= photometry.tilt_factor(float(props.get("tilt_angle", 0.0)))
         theta, phi, values = full_table(photometry)
         flux = cell_flux(theta, phi, values)
         if not flux.sum() > 0:
             raise ShadelabError("goniometric: the table has no positive candela value: it emits nothing")
         self.m_n_theta, self.m_n_phi = len(theta), len(phi)
         self.m_theta_range = tuple(float(x) for x in np.radians(theta[[0, -1]]))
+        self.m_phi_range = tuple(float(x) for x in np.radians(phi[[0, -1]]))
+        self.m_frame = FRAMES[photometry.photometric_type]
+        self.m_full_turn = photometry.photometric_type == "C"
         self.m_theta = pl.table(np.radians(theta))
         self.m_phi = pl.table(np.radians(phi))
         self.m_values = pl.table(values * scale)
@@ -163,8 +223,10 @@ class Goniometric(pl.PointLight):
 
     def _cell(self, d_local):
         """The table cell holding a local direction: (theta, phi, i, j, inside)."""
-        theta, phi = _angles(d_local)
+        theta, phi = _angles(d_local, self.m_frame, self.m_full_turn)
         inside = (theta >= self.m_theta_range[0]) & (theta <= self.m_theta_range[1])
+        if not self.m_full_turn:      # types A and B measure a half turn about their polar axis
+            inside &= (phi >= self.m_phi_range[0]) & (phi <= self.m_phi_range[1])
         i = _interval(self.m_theta, self.m_n_theta, theta)
         j = _interval(self.m_phi, self.m_n_phi, phi)
         return theta, phi, i, j, inside
@@ -195,8 +257,7 @@ class Goniometric(pl.PointLight):
         cos_theta = dr.lerp(pl.lookup(self.m_cos_theta, i), pl.lookup(self.m_cos_theta, i + 1), u_reused)
         phi = dr.lerp(pl.lookup(self.m_phi, j), pl.lookup(self.m_phi, j + 1), u.y)
         sin_theta = dr.sqrt(dr.maximum(1.0 - dr.square(cos_theta), 0.0))
-        sin_phi, cos_phi = dr.sincos(phi)
-        d_local = mi.Vector3f(sin_theta * cos_phi, -sin_theta * sin_phi, cos_theta)
+        d_local = _direction(sin_theta, cos_theta, phi, self.m_frame)
         return d_local, self.local_intensity(d_local), self.local_pdf(d_local)
 
     def to_string(self):
