@@ -1,5 +1,7 @@
-"""The LM-63 reader: every symmetry form, photometric factors, and one clear error per bad file."""
+"""The LM-63 reader: every edition, layout and TILT form, real files from outside the project,
+photometric factors, and one clear error per bad file."""
 import os
+import warnings
 
 import numpy as np
 import pytest
@@ -8,6 +10,7 @@ from shadelab.errors import ShadelabError
 from shadelab.plugins.emitters import ies
 
 IES_DIR = os.path.join(os.path.dirname(__file__), "..", "scenes", "ies")
+DATA = os.path.join(os.path.dirname(__file__), "data", "ies")
 
 GOOD = """IESNA:LM-63-2002
 [TEST] unit test
@@ -75,15 +78,21 @@ def test_absolute_photometry_has_no_lumens():
     (lines_with({9: "100 sixty 0"}), 10, "expected a number among the 6 candela values (2 rows of 3), found 'sixty'"),
     (lines_with({8: "100 -80 0"}), 9, "candela values must be >= 0"),
     (lines_with({0: "IES:LM-63-2002"}), 1, "expected the header"),
-    (lines_with({3: "TILT=INCLUDE"}), 4, "only 'TILT=NONE' is supported"),
-    (lines_with({2: "MANUFAC shadelab"}), 3, "expected a '[KEYWORD] text' line"),
-    (lines_with({4: "1 1000 1 3 2 2 2 0 0 0"}), 5, "photometric type 2 (B) is not supported"),
+    (lines_with({3: "TILT=INCLUDE"}), 10, "file ends early: expected 1000 tilt angles"),
+    (lines_with({3: "TILT=INCLUDE\n4\n1\n0\n1"}), 5, "lamp-to-luminaire geometry (1, 2 or 3) must be an integer from 1 to 3"),
+    (lines_with({4: "1 1000 1 3 2 4 2 0 0 0"}), 5, "photometric type 4 is not one of 1 (C), 2 (B), 3 (A)"),
     (lines_with({4: "1 1000 1 3.5 2 1 2 0 0 0"}), 5, "vertical angle count must be a positive integer"),
     (lines_with({6: "0 90 45"}), 7, "vertical angles must increase strictly"),
     (lines_with({6: "0 45 100"}), 7, "vertical angles must run 0-90, 0-180 or 90-180"),
-    (lines_with({7: "0 120"}), 8, "horizontal angles must be a single 0 or run 0-90, 0-180 or 0-360"),
+    (lines_with({7: "0 120"}), 8, "horizontal angles must be a single 0 or run 0-90, 0-180, 90-270 or 0-360"),
     (lines_with({5: "0 1 10"}), 6, "ballast factors must be > 0"),
     (GOOD.split("TILT")[0], 3, "file ends before the 'TILT=NONE' line"),
+    (lines_with({0: "IESNA:LM-63-2019"}), 1, "(the 2019 edition's tag is 'IES:LM-63-2019')"),
+    (GOOD + "END\n5\n", 11, "unexpected 'END' after the last candela value"),
+    (GOOD + "\x1a0 0 0", 11, "data after the DOS end-of-file mark (^Z)"),
+    (lines_with({3: "TILT=missing.tlt"}), 4, "cannot read the tilt file"),
+    (lines_with({4: "1 1000 1 3 2 2 2 0 0 0", 6: "0 90 180"}), 7, "type B vertical angles must run -90..90 or 0..90"),
+    (lines_with({3: "TILT=INCLUDE\n1\n2\n0 90\n1 -1"}), 8, "tilt multiplying factors must be >= 0"),
 ])
 def test_bad_files_give_one_clear_error(text, line, message):
     with pytest.raises(ShadelabError) as error:
@@ -109,3 +118,112 @@ def test_inline_table_follows_the_same_rules():
         ies.from_strings("0 45 90", "0", "10 -5 0")
     with pytest.raises(ShadelabError, match="horizontal angles"):
         ies.from_strings("0 45 90", "0 45", "1 1 1 1 1 1")
+
+
+# ---- editions, keywords, TILT, layouts and trailing data ----------------------------------
+
+def parse_quietly(text, **kw):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        return ies.parse(text, **kw)
+
+
+@pytest.mark.parametrize("tag,edition,expected", [
+    ("IESNA91", "LM-63-1991", 100 * 0.5 * 0.8), ("IESNA:LM-63-1995", "LM-63-1995", 100 * 0.5 * 0.8),
+    ("IESNA:LM-63-2002", "LM-63-2002", 100 * 0.5), ("IES:LM-63-2019", "LM-63-2019", 100 * 0.5)])
+def test_every_edition_tag_and_its_second_ballast_number(tag, edition, expected):
+    # 1991/1995: the ballast-lamp photometric factor; 2002: future use; 2019: file generation type.
+    p = parse_quietly(lines_with({0: tag, 5: "0.5 0.8 10"}))
+    assert p.edition == edition and p.version == tag
+    assert p.candela[0, 0] == pytest.approx(expected)
+
+
+def test_1986_free_text_head_is_kept():
+    text = "SOME LAB 1986\nREPORT 42: A DOWNLIGHT\n[TEST] not a keyword in 1986\n" + GOOD.split("\n", 3)[3]
+    p = parse_quietly(lines_with({5: "0.5 0.8 10"}).replace(GOOD.split("TILT")[0], "SOME LAB 1986\nREPORT 42\n"))
+    assert p.edition == "LM-63-1986" and p.version == "" and p.keywords[""] == "SOME LAB 1986\nREPORT 42"
+    assert p.candela[0, 0] == pytest.approx(100 * 0.5 * 0.8)
+    assert parse_quietly(text).keywords["TEST"] == "not a keyword in 1986"
+
+
+def test_keywords_of_any_form_are_metadata():
+    p = parse_quietly(lines_with({1: "[_LED DRIVER] 350 mA, constant current", 2: "[_TOTAL INPUT ] 24 W\n"
+                                  "[MORE] measured at 230 V\n[OTHER]: text (after) the bracket\n[OTHER] twice"}))
+    assert p.keywords["_LED DRIVER"] == "350 mA, constant current"
+    assert p.keywords["_TOTAL INPUT"] == "24 W\nmeasured at 230 V"
+    assert p.keywords["OTHER"] == ": text (after) the bracket\ntwice"
+
+
+def test_a_line_without_brackets_is_kept_with_a_warning():
+    with pytest.warns(UserWarning, match=r"lamp.ies, line 3: not a '\[KEYWORD\] text' line"):
+        p = ies.parse(lines_with({2: "MANUFAC shadelab"}), where="lamp.ies")
+    assert p.keywords[""] == "MANUFAC shadelab" and p.candela.shape == (2, 3)
+
+
+@pytest.mark.parametrize("tail,message", [("END\n\n\n", "'END' after the last value ignored"),
+                                          ("\x1a", r"DOS end-of-file mark \(\^Z\) ignored"),
+                                          ("\n\n\x1a\n", r"DOS end-of-file mark \(\^Z\) ignored")])
+def test_trailing_end_and_ctrl_z_are_accepted_with_a_warning(tail, message):
+    with pytest.warns(UserWarning, match=message):
+        p = ies.parse(GOOD + tail, where="lamp.ies")
+    assert p.candela.tolist() == [[100, 80, 0], [100, 60, 0]]
+    assert parse_quietly(GOOD + "\n\n\n").candela.shape == (2, 3)
+
+
+def test_crlf_commas_and_values_wrapped_anyhow():
+    text = "\r\n".join(lines_with({4: "1,1000,1,3,2,1,2,0,0,0", 6: "0,45,", 7: "90,0,90,100", 8: "80,0,100,60",
+                                   9: "0"}).split("\n"))
+    assert parse_quietly(text).candela.tolist() == [[100, 80, 0], [100, 60, 0]]
+
+
+def test_tilt_include_and_tilt_file_are_read(tmp_path):
+    p = parse_quietly(lines_with({3: "TILT=INCLUDE\n3\n4\n0 30 60 90\n1 0.9 0.7 0.6"}))
+    assert p.tilt.geometry == 3 and list(p.tilt.angles) == [0, 30, 60, 90]
+    assert [p.tilt_factor(a) for a in (0, 15, 60, 75)] == pytest.approx([1, 0.95, 0.7, 0.65])
+    assert p.candela.tolist() == [[100, 80, 0], [100, 60, 0]]       # TILT factors belong to the light
+    (tmp_path / "lamp.tlt").write_text("1\n2\n0 90\n1 0.5\n")
+    (tmp_path / "lamp.ies").write_text(lines_with({3: "TILT=lamp.tlt"}))
+    q = ies.read(str(tmp_path / "lamp.ies"))
+    assert q.tilt.source == str(tmp_path / "lamp.tlt") and q.tilt_factor(45) == pytest.approx(0.75)
+    with pytest.warns(UserWarning, match="outside the TILT table"):
+        assert q.tilt_factor(120) == pytest.approx(0.5)
+    assert ies.parse(GOOD).tilt_factor(30) == 1.0
+
+
+@pytest.mark.parametrize("kind,vertical,horizontal,symmetry", [
+    (1, "0 45 90", "0", "axial"), (1, "0 90 180", "0 45 90", "quadrant"),
+    (1, "90 135 180", "0 90 180", "bilateral"), (1, "0 45 90", "90 180 270", "bilateral_90_270"),
+    (1, "0 45 90", "0 180 360", "none"), (2, "-90 0 90", "-90 0 90", "none"),
+    (2, "0 45 90", "0 45 90", "lateral"), (3, "-90 0 90", "0 90", "lateral")])
+def test_every_layout_the_standard_defines(kind, vertical, horizontal, symmetry):
+    n_v, n_h = len(vertical.split()), len(horizontal.split())
+    values = " ".join(["10"] * n_v * n_h)
+    text = f"IESNA:LM-63-2002\nTILT=NONE\n1 -1 1 {n_v} {n_h} {kind} 2 0 0 0\n1 1 10\n{vertical}\n{horizontal}\n{values}\n"
+    p = parse_quietly(text)
+    assert p.photometric_type == "CBA"[kind - 1] and p.symmetry == symmetry
+
+
+# ---- real files from outside the project (tests/data/ies/README.md) -----------------------
+
+REAL = sorted(f for f in os.listdir(DATA) if f.endswith(".ies") and not f.startswith("handmade"))
+
+
+@pytest.mark.parametrize("name", REAL)
+def test_real_files_parse(name):
+    p = parse_quietly(open(os.path.join(DATA, name), encoding="latin-1").read())
+    assert p.candela.shape == (len(p.horizontal), len(p.vertical)) and p.candela.max() > 0
+    assert p.edition == {"1986": "LM-63-1986", "1995": "LM-63-1995", "2002": "LM-63-2002"}[name[-8:-4]]
+
+
+def test_real_files_cover_the_layouts():
+    symmetries = {parse_quietly(open(os.path.join(DATA, n), encoding="latin-1").read()).symmetry for n in REAL}
+    assert symmetries == {"axial", "quadrant", "bilateral", "bilateral_90_270", "none"}
+
+
+def test_rotated_real_files_hold_the_same_rows():
+    # luxpy's test lamp, measured with the 0-180 symmetry plane and turned by 90 degrees (its
+    # plane then 90-270): the rows are the same, in the order I_rot(phi) = I(phi + 90) gives.
+    for name in ("testlamp_c0c180", "testlamp_c90c270"):
+        a, b = (ies.read(os.path.join(DATA, f"{name}{s}_1995.ies")) for s in ("", "_rot"))
+        assert {a.symmetry, b.symmetry} == {"bilateral", "bilateral_90_270"}
+        assert np.allclose(a.candela, b.candela[::-1]) or np.allclose(a.candela, b.candela)
