@@ -192,3 +192,169 @@ def test_spectral_variant(variant):
 def test_bad_input_gives_clear_errors(props, message):
     with pytest.raises(Exception, match=message):
         mi.load_dict(dict({"type": "goniometric"}, **props))
+
+
+# ---- real and hand-made files of tests/data/ies (see its README.md) -----------------------
+
+DATA = os.path.abspath(os.path.join(os.path.dirname(__file__), "data", "ies"))
+FLUX_COS, FLUX_B = 1000 * math.pi, 1000 * 4 / 3 * math.pi / 2
+
+# (file, the flux its table must have, tolerance, where that number comes from)
+PUBLISHED = [
+    ("bega_50975_axial_1995", 321.0, 2e-3, "[LAMP] 321 lm; luxpy's LDT: 321 lm, LOR 100 %"),
+    ("testlamp_c0c180_1995", 6151.0, 1e-3, "luxpy's LDT: 60 x 102.52 lm (the IES file says 1 lamp), LOR 100 %"),
+    ("testlamp_c0c180_rot_1995", 6151.0, 1e-3, "the same lamp turned by 90 degrees"),
+    ("testlamp_c90c270_1995", 6151.0, 1e-3, "luxpy's LDT, as above"),
+    ("testlamp_c90c270_rot_1995", 6151.0, 1e-3, "the same lamp turned by 90 degrees"),
+    ("erco_33499000_1995", 4350 * 0.41, 4e-3, "luxpy's LDT: 4350 lm x LOR 41.0 %"),
+    ("avad_38961024_quadrant_1995", 3673 * 0.7504, 1e-3, "luxpy's LDT: 3673 lm x LOR 75.04 %"),
+    ("luxpy_test_quadrant_1995", 6000 * 0.88, 1e-3, "luxpy's LDT: 6000 lm x LOR 88.0 %"),
+    ("roadway_os8988_1995", 9155.7, 1e-4, "the file's lumens (luminaire lumens)"),
+    ("maxwell_luxeon_1995", 1000.0, 1e-4, "the file's lumens (LED module, LOR 1)"),
+    ("interlight_ovni_2002", 5300.0, 1e-3, "absolute photometry: '5300LM' in [LUMINAIRE]"),
+    ("handmade_1986_commas", FLUX_COS, 1e-3, "1000 cos(theta): 1000 pi"),
+    ("handmade_1991_ballast", FLUX_COS * 0.9 * 0.8, 1e-3, "lumens x ballast factor x ballast-lamp factor"),
+    ("handmade_2019_keywords", 800 * math.pi, 1e-3, "[_LUMENS] (absolute photometry)"),
+    ("handmade_tilt_include", FLUX_COS, 1e-3, "lumens (tilt_angle 0: factor 1)"),
+    ("handmade_tilt_file", FLUX_COS, 1e-3, "lumens (tilt_angle 0: factor 1)"),
+    ("handmade_90_270", FLUX_COS, 1e-3, "lumens"),
+    ("handmade_type_b", FLUX_B, 1e-3, "lumens"),
+    ("handmade_type_b_lateral", FLUX_B, 1e-3, "lumens"),
+    ("handmade_type_a", FLUX_B, 1e-3, "lumens"),
+    ("handmade_end_crlf", FLUX_COS, 1e-3, "lumens"),
+    ("handmade_ctrl_z", FLUX_COS, 1e-3, "lumens"),
+]
+
+
+def data_file(name, **extra):
+    return dict({"type": "goniometric", "filename": os.path.join(DATA, f"{name}.ies")}, **extra)
+
+
+def read_data(name):
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")            # ^Z / END files warn, as they should
+        return ies.read(os.path.join(DATA, f"{name}.ies"))
+
+
+@pytest.mark.parametrize("name,flux,rel,source", PUBLISHED, ids=[p[0] for p in PUBLISHED])
+def test_table_flux_matches_published_flux(name, flux, rel, source):
+    assert goniometric.table_flux(read_data(name)) == pytest.approx(flux, rel=rel), source
+
+
+@pytest.mark.parametrize("name", ["aec_italo_2002", "erco_33499000_1995", "testlamp_c90c270_1995",
+                                  "handmade_type_b", "handmade_type_b_lateral", "handmade_type_a",
+                                  "handmade_90_270"])
+def test_sample_ray_flux_matches_table_of_outside_files(name):
+    mean, err = ray_flux(data_file(name), n=1 << 18)
+    expected = goniometric.table_flux(read_data(name))
+    assert abs(mean - expected) <= 4 * err + 1e-4 * expected
+
+
+@pytest.mark.parametrize("name", ["handmade_type_b", "handmade_type_a", "testlamp_c90c270_1995"])
+def test_chi2_sample_ray_of_outside_files(name):
+    passed, log = chi2_ray_directions(data_file(name), ires=16)
+    assert passed, log
+
+
+def b_dirs(h_deg, v_deg):
+    """Local directions of type B angles: beam +z, V up (+y), H right (-x, as look_at's +x is left)."""
+    h, v = np.radians(h_deg), np.radians(v_deg)
+    return np.stack([-np.sin(h), np.cos(h) * np.sin(v), np.cos(h) * np.cos(v)], -1)
+
+
+def a_dirs(h_deg, v_deg):
+    """Type A: polar axis up (+y); V the elevation, H the azimuth from the beam, right positive."""
+    h, v = np.radians(h_deg), np.radians(v_deg)
+    return np.stack([-np.cos(v) * np.sin(h), np.sin(v), np.cos(v) * np.cos(h)], -1)
+
+
+@pytest.mark.parametrize("name,dirs", [("handmade_type_b", b_dirs), ("handmade_type_a", a_dirs),
+                                       ("handmade_type_b_lateral", b_dirs)])
+def test_types_a_and_b_map_their_angles_to_directions(name, dirs):
+    # At every measured (H, V) the light gives the file's value; H < 0 mirrors H > 0 for a
+    # file that starts at H = 0; behind the luminaire (|V| or |H| > 90) it is dark.
+    p = read_data(name)
+    h, v = np.meshgrid(p.horizontal, p.vertical, indexing="ij")
+    inner = (np.abs(h) < 90) & (np.abs(v) < 90)                      # the poles are averaged
+    value, _, _ = irradiance(data_file(name), dirs(h[inner], v[inner]))
+    assert np.allclose(value[:, 0], p.candela[inner], rtol=1e-4, atol=1e-3)
+    if p.horizontal[0] == 0:
+        mirrored, _, _ = irradiance(data_file(name), dirs(-h[inner], v[inner]))
+        assert np.allclose(mirrored[:, 0], p.candela[inner], rtol=1e-4, atol=1e-3)
+    behind, _, _ = irradiance(data_file(name), [[0, 0, -1], [0.3, 0.2, -0.9]])
+    assert np.all(behind == 0)
+
+
+def ies_text(kind, vertical, horizontal, candela):
+    numbers = lambda xs: " ".join(f"{x:.6g}" for x in np.ravel(xs))
+    return (f"IESNA:LM-63-2002\nTILT=NONE\n1 -1 1 {len(vertical)} {len(horizontal)} {kind} 2 0 0 0\n"
+            f"1 1 1\n{numbers(vertical)}\n{numbers(horizontal)}\n{numbers(candela)}\n")
+
+
+def test_type_b_is_the_same_light_as_its_type_c_tabulation(tmp_path):
+    # f(d) = 1000 max(d.z, 0)^2 (1 + 0.5 d.x), tabulated once in type B and once in type C angles.
+    f = lambda d: 1000 * np.maximum(d[..., 2], 0) ** 2 * (1 + 0.5 * d[..., 0])
+    hv, theta, phi = np.arange(-90, 91, 2.5), np.arange(0, 91, 2.5), np.arange(0, 361, 5.0)
+    h, v = np.meshgrid(hv, hv, indexing="ij")
+    p_, t = np.meshgrid(phi, theta, indexing="ij")
+    (tmp_path / "b.ies").write_text(ies_text(2, hv, hv, f(b_dirs(h, v))))
+    (tmp_path / "c.ies").write_text(ies_text(1, theta, phi, f(local_dirs(t, p_))))
+    b, c = ({"type": "goniometric", "filename": str(tmp_path / n)} for n in ("b.ies", "c.ies"))
+    flux_b, flux_c = (goniometric.table_flux(ies.read(str(tmp_path / n))) for n in ("b.ies", "c.ies"))
+    assert flux_b == pytest.approx(flux_c, rel=2e-3)
+    d = np.random.default_rng(3).normal(size=(400, 3))
+    d[:, 2] = np.abs(d[:, 2]) + 0.3
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    val_b, val_c = (irradiance(light, d)[0][:, 0] for light in (b, c))
+    for value in (val_b, val_c):
+        assert np.allclose(value, f(d), rtol=1e-2, atol=2)
+
+
+def test_symmetry_expansion_matches_the_file_at_measured_angles():
+    # Every mirrored copy of a measured plane gives the file's values at the measured angles.
+    for name, images in [("testlamp_c90c270_1995", lambda h: [h, (540 - h) % 360, 180 - h]),
+                         ("erco_33499000_1995", lambda h: [h, 360 - h]),
+                         ("avad_38961024_quadrant_1995", lambda h: [h, 180 - h, 180 + h, 360 - h]),
+                         ("handmade_90_270", lambda h: [h, (540 - h) % 360, 180 - h])]:
+        p = read_data(name)
+        inner = (p.vertical > 0) & (p.vertical < 180)
+        for k, h in enumerate(p.horizontal):
+            for phi in images(h):
+                if not (0 <= phi <= 360) or (p.symmetry == "bilateral_90_270" and 90 < phi < 270 and phi != h):
+                    continue
+                got = intensity(data_file(name), p.vertical[inner], np.full(inner.sum(), phi))
+                assert np.allclose(got, p.candela[k, inner], rtol=1e-4, atol=1e-3), (name, h, phi)
+
+
+def test_interpolation_between_measured_angles_of_a_real_file():
+    # Half way between measured angles: the mean of the two neighbours (bilinear in theta, phi).
+    p = read_data("roadway_os8988_1995")
+    light = data_file("roadway_os8988_1995")
+    t0, t1 = p.vertical[100], p.vertical[101]
+    h0, h1 = p.horizontal[10], p.horizontal[11]
+    mid_t = intensity(light, [(t0 + t1) / 2], [h0])[0]
+    mid_h = intensity(light, [t0], [(h0 + h1) / 2])[0]
+    assert mid_t == pytest.approx((p.candela[10, 100] + p.candela[10, 101]) / 2, rel=1e-4)
+    assert mid_h == pytest.approx((p.candela[10, 100] + p.candela[11, 100]) / 2, rel=1e-4)
+
+
+def test_rotated_real_file_is_the_same_light_turned_by_90_degrees():
+    theta = np.random.default_rng(4).uniform(1, 89, 200)
+    phi = np.random.default_rng(5).uniform(0, 360, 200)
+    a = intensity(data_file("testlamp_c0c180_1995"), theta, (phi + 90) % 360)
+    b = intensity(data_file("testlamp_c0c180_rot_1995"), theta, phi)
+    assert np.allclose(a, b, rtol=1e-4, atol=1e-3)
+
+
+@pytest.mark.parametrize("name", ["handmade_tilt_include", "handmade_tilt_file"])
+def test_tilt_angle_applies_the_tilt_factor(name):
+    p = read_data(name)
+    base = intensity(data_file(name), [30, 60], [0, 90])
+    for angle in (0, 20, 45, 90):
+        tilted = intensity(data_file(name, tilt_angle=angle), [30, 60], [0, 90])
+        assert np.allclose(tilted, base * p.tilt_factor(angle), rtol=1e-5)
+    assert p.tilt_factor(45) == pytest.approx({"handmade_tilt_include": 0.9,
+                                               "handmade_tilt_file": 0.8}[name])
+    mean, err = ray_flux(data_file(name, tilt_angle=45), n=1 << 17)
+    assert abs(mean - goniometric.table_flux(p) * p.tilt_factor(45)) <= 4 * err + 1e-3 * mean
