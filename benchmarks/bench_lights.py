@@ -8,8 +8,10 @@ linear `spot`), scenes.png (the light scenes side by side) and summary.md.
 """
 from __future__ import annotations
 
+import csv
 import os
 import sys
+import warnings
 
 import numpy as np
 
@@ -39,6 +41,19 @@ def main() -> int:
         table = goniometric.table_flux(photometry)
         bench.line(f"flux table/lumens {name}", table, photometry.lumens)
         bench.line(f"flux sample_ray/table {name}", ray_flux({"type": "goniometric", "filename": path}, n=rays)[0], table)
+    # 2b. real and hand-made files from tests/data/ies: table flux against the published flux
+    # (lumens, or lamp lumens x the LDT twin's light output ratio), and sample_ray's.
+    data = os.path.join(ROOT, "tests", "data", "ies")
+    with open(os.path.join(data, "published_flux.csv"), newline="") as f:
+        published = list(csv.DictReader(f))
+    for row in published:
+        path = os.path.join(data, f"{row['file']}.ies")
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")          # the ^Z / END files warn, as they should
+            table = goniometric.table_flux(ies.read(path))
+            mc = ray_flux({"type": "goniometric", "filename": path}, n=rays)[0]
+        bench.line(f"flux table/published {row['file']}", table, float(row["flux_lm"]))
+        bench.line(f"flux sample_ray/table {row['file']}", mc, table)
 
     # 3. render cost against Mitsuba's delta lights in the same scene (best of 3).
     size, spp = (64, 16) if bench.quick else (256, 64)
@@ -96,9 +111,9 @@ def main() -> int:
         f"`{bench.command}`, llvm_ad_rgb, {rays} rays per flux estimate, renders {size}x{size} at "
         f"{spp} spp (fastest of 3, ours and the built-in taking turns).\n\n"
         "Flux: `cosspot`'s Monte-Carlo flux from `sample_ray` against the closed form; "
-        "`goniometric`'s interpolated-table flux against the IES file's lumens (the files "
-        "tabulate formulas whose exact flux is their lumens), and `sample_ray`'s against the "
-        "table. Time: the same scene rendered with our light and with Mitsuba's built-in.\n\n"
+        "`goniometric`'s interpolated-table flux against the IES file's lumens (scenes/ies: "
+        "formulas whose exact flux is their lumens; tests/data/ies: real files' published flux, "
+        "see its README), and `sample_ray`'s against the table. Time: the same scene rendered with our light and with Mitsuba's built-in.\n\n"
         + bench.raw_lines() + "\n\n![falloff](falloff.png)\n\n![scenes](scenes.png)\n")
     return 0
 

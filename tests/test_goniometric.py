@@ -197,33 +197,15 @@ def test_bad_input_gives_clear_errors(props, message):
 # ---- real and hand-made files of tests/data/ies (see its README.md) -----------------------
 
 DATA = os.path.abspath(os.path.join(os.path.dirname(__file__), "data", "ies"))
-FLUX_COS, FLUX_B = 1000 * math.pi, 1000 * 4 / 3 * math.pi / 2
+def published_flux():
+    """tests/data/ies/published_flux.csv: (file, the flux its table must have, tolerance,
+    where that number comes from); the benchmark prints the same rows."""
+    import csv
+    with open(os.path.join(DATA, "published_flux.csv"), newline="") as f:
+        return [(r["file"], float(r["flux_lm"]), float(r["rel_tol"]), r["source"]) for r in csv.DictReader(f)]
 
-# (file, the flux its table must have, tolerance, where that number comes from)
-PUBLISHED = [
-    ("bega_50975_axial_1995", 321.0, 2e-3, "[LAMP] 321 lm; luxpy's LDT: 321 lm, LOR 100 %"),
-    ("testlamp_c0c180_1995", 6151.0, 1e-3, "luxpy's LDT: 60 x 102.52 lm (the IES file says 1 lamp), LOR 100 %"),
-    ("testlamp_c0c180_rot_1995", 6151.0, 1e-3, "the same lamp turned by 90 degrees"),
-    ("testlamp_c90c270_1995", 6151.0, 1e-3, "luxpy's LDT, as above"),
-    ("testlamp_c90c270_rot_1995", 6151.0, 1e-3, "the same lamp turned by 90 degrees"),
-    ("erco_33499000_1995", 4350 * 0.41, 4e-3, "luxpy's LDT: 4350 lm x LOR 41.0 %"),
-    ("avad_38961024_quadrant_1995", 3673 * 0.7504, 1e-3, "luxpy's LDT: 3673 lm x LOR 75.04 %"),
-    ("luxpy_test_quadrant_1995", 6000 * 0.88, 1e-3, "luxpy's LDT: 6000 lm x LOR 88.0 %"),
-    ("roadway_os8988_1995", 9155.7, 1e-4, "the file's lumens (luminaire lumens)"),
-    ("maxwell_luxeon_1995", 1000.0, 1e-4, "the file's lumens (LED module, LOR 1)"),
-    ("interlight_ovni_2002", 5300.0, 1e-3, "absolute photometry: '5300LM' in [LUMINAIRE]"),
-    ("handmade_1986_commas", FLUX_COS, 1e-3, "1000 cos(theta): 1000 pi"),
-    ("handmade_1991_ballast", FLUX_COS * 0.9 * 0.8, 1e-3, "lumens x ballast factor x ballast-lamp factor"),
-    ("handmade_2019_keywords", 800 * math.pi, 1e-3, "[_LUMENS] (absolute photometry)"),
-    ("handmade_tilt_include", FLUX_COS, 1e-3, "lumens (tilt_angle 0: factor 1)"),
-    ("handmade_tilt_file", FLUX_COS, 1e-3, "lumens (tilt_angle 0: factor 1)"),
-    ("handmade_90_270", FLUX_COS, 1e-3, "lumens"),
-    ("handmade_type_b", FLUX_B, 1e-3, "lumens"),
-    ("handmade_type_b_lateral", FLUX_B, 1e-3, "lumens"),
-    ("handmade_type_a", FLUX_B, 1e-3, "lumens"),
-    ("handmade_end_crlf", FLUX_COS, 1e-3, "lumens"),
-    ("handmade_ctrl_z", FLUX_COS, 1e-3, "lumens"),
-]
+
+PUBLISHED = published_flux()
 
 
 def data_file(name, **extra):

@@ -1,25 +1,40 @@
 """Goniometric light (`goniometric`): a point light whose intensity is a measured table I(theta, phi).
 
-The table comes from an IES LM-63 file (type C photometry, see `ies.py`) or inline strings.
-theta is the vertical angle, measured from the luminaire's nadir, which is the light's local
-+z axis (so `to_world` with a lookat aims it like a spot); phi is the horizontal angle,
-0 along local +x and 90 along local -y (counter-clockwise seen from above the lamp, as in
-LM-63). Between table entries
+The table comes from an IES LM-63 file (any edition, photometric type C, B or A, see `ies.py`)
+or inline strings (type C). The light's local +z axis is the luminaire's reference direction,
+so `to_world` with a lookat aims it like a spot:
+
+- type C: +z is the nadir (vertical angle 0); horizontal angle 0 along local +x and 90 along
+  local -y (counter-clockwise seen from above the lamp, as in LM-63);
+- type B (floodlights) and A: +z is the beam axis (H = V = 0), local +y is up (V = 90) and
+  H = 90 points right, local -x (a look-at's +x is its left). B's polar axis is the lateral
+  one (H = +-90), A's the vertical one (V = +-90); behind the luminaire I = 0.
+
+In each type's own spherical frame (`FRAMES`) the table is a grid in (polar angle, azimuth),
+and between table entries
 
     I(theta, phi) = bilinear interpolation of the table in (theta, phi),
 
-with the file's symmetry (axial, quadrant, bilateral) unfolded by mirroring, which keeps I
-continuous across every seam; the rows at the poles (theta = 0, 180) are replaced by their
-mean over phi and the 0/360 columns by their mean, so I is continuous there too (a
-physical light has one value at its pole). Outside the table's theta range I = 0. As for
-every point light, the radiance arriving at P is I / |L - P|^2.
+with the file's symmetry (axial, quadrant, bilateral about 0-180 or 90-270, type A/B lateral)
+unfolded by mirroring, which keeps I continuous across every seam; the rows at the poles are
+replaced by their mean over phi and the type C 0/360 columns by their mean, so I is
+continuous there too (a physical light has one value at its pole). Outside the measured
+range I = 0. As for every point light, the radiance arriving at P is I / |L - P|^2.
 
-Units: I = candela x `scale` x `intensity`, i.e. one candela of the file is one unit of
-Mitsuba's radiant intensity (W/sr), and a scene's brightness reads in candela. With
-`units="watts"` the candela are divided by 683 lm/W, the radiant intensity of a 555 nm
+Units: I = candela x `scale` x `intensity` x the TILT factor, i.e. one candela of the file is
+one unit of Mitsuba's radiant intensity (W/sr), and a scene's brightness reads in candela.
+With `units="watts"` the candela are divided by 683 lm/W, the radiant intensity of a 555 nm
 source of that luminous intensity. Candela values already include the file's candela
 multiplier and ballast factors (absolute photometry), so the flux of the table equals the
 luminaire's lumens.
+
+`tilt_angle` (degrees, default 0) is how far the installed luminaire is tilted from the
+position it was measured in. LM-63's TILT data (INCLUDE or a file next to the IES file) give
+the lamp's output as multiplying factors at tabulated tilt angles -- an HID lamp's output
+depends on its burning position, and the lamp-to-luminaire geometry (1: lamp vertical,
+2: horizontal and staying so, 3: horizontal and tilting with the luminaire) records how the
+lamp moves as the luminaire tilts. The light multiplies every candela value by the factor
+interpolated linearly at `tilt_angle`. It does not rotate the light: aim it with `to_world`.
 
 `sample_ray` picks a table cell with probability proportional to its exact flux (the
 integral of the bilinear patch times sin(theta)), then a direction uniformly in the cell's
@@ -29,6 +44,7 @@ so light tracing (`ptracer`) converges.
     <emitter type="goniometric">
         <string name="filename" value="ies/downlight_axial.ies"/>
         <float name="scale" value="0.01"/>
+        <float name="tilt_angle" value="30"/>  <!-- TILT factor for a 30-degree tilt (files with TILT data) -->
         <transform name="to_world"> <lookat origin="0, 0, 3" target="0, 0, 0" up="0, 1, 0"/> </transform>
     </emitter>
     <emitter type="goniometric">           <!-- inline: len(phi) rows of len(theta) values -->
