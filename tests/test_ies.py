@@ -139,11 +139,12 @@ def test_every_edition_tag_and_its_second_ballast_number(tag, edition, expected)
 
 
 def test_1986_free_text_head_is_kept():
-    text = "SOME LAB 1986\nREPORT 42: A DOWNLIGHT\n[TEST] not a keyword in 1986\n" + GOOD.split("\n", 3)[3]
-    p = parse_quietly(lines_with({5: "0.5 0.8 10"}).replace(GOOD.split("TILT")[0], "SOME LAB 1986\nREPORT 42\n"))
-    assert p.edition == "LM-63-1986" and p.version == "" and p.keywords[""] == "SOME LAB 1986\nREPORT 42"
+    # No edition tag: everything before TILT= is free text; the ballast-lamp factor applies.
+    body = GOOD.split("TILT", 1)[1].replace("1.0 1.0 10", "0.5 0.8 10")
+    p = parse_quietly("SOME LAB 1986\nREPORT 42: A DOWNLIGHT\n[TEST] bracketed\nTILT" + body)
+    assert p.edition == "LM-63-1986" and p.version == ""
+    assert p.keywords == {"": "SOME LAB 1986\nREPORT 42: A DOWNLIGHT", "TEST": "bracketed"}
     assert p.candela[0, 0] == pytest.approx(100 * 0.5 * 0.8)
-    assert parse_quietly(text).keywords["TEST"] == "not a keyword in 1986"
 
 
 def test_keywords_of_any_form_are_metadata():
