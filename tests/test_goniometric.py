@@ -224,6 +224,16 @@ def test_table_flux_matches_published_flux(name, flux, rel, source):
     assert goniometric.table_flux(read_data(name)) == pytest.approx(flux, rel=rel), source
 
 
+@pytest.mark.parametrize("name", ["ael_asa15m_r2_2002", "lightolier_lsb24a28_1995", "erco_33499000_1995",
+                                  "avad_38961024_quadrant_1995", "luxpy_test_quadrant_1995",
+                                  "roadway_os8988_1995", "maxwell_luxeon_1995"])
+def test_luminaire_flux_is_at_most_its_lamp_lumens(name):
+    # Relative photometry: the luminaire emits its lamps' lumens times its light output ratio
+    # (LOR <= 1; 1e-3 for interpolation). The table already holds the ballast factors.
+    p = read_data(name)
+    assert 0.3 * p.lumens < goniometric.table_flux(p) <= 1.001 * p.lumens * p.ballast
+
+
 @pytest.mark.parametrize("name", ["aec_italo_2002", "erco_33499000_1995", "testlamp_c90c270_1995",
                                   "handmade_type_b", "handmade_type_b_lateral", "handmade_type_a",
                                   "handmade_90_270"])

@@ -98,6 +98,7 @@ class Photometry:
     photometric_type: str = "C"
     tilt: Tilt | None = None
     factor: float = 1.0           # multiplier x ballast factor (x ballast-lamp factor) applied
+    ballast: float = 1.0          # ballast factor (x ballast-lamp factor): lamp lumens -> rated
     input_watts: float | None = None
 
     @property
@@ -326,7 +327,7 @@ def parse(text: str, where: str = "IES file", directory: str = ".") -> Photometr
                       candela=np.array(values).reshape(int(n_h), int(n_v)) * factor,
                       lumens=None if lumens == -1 else lamps * lumens, keywords=keywords,
                       version=version, edition=edition, photometric_type=kind, tilt=tilt,
-                      factor=factor, input_watts=watts)
+                      factor=factor, ballast=ballast * ballast_lamp, input_watts=watts)
 
 
 def read(path: str) -> Photometry:
