@@ -224,7 +224,8 @@ def test_table_flux_matches_published_flux(name, flux, rel, source):
     assert goniometric.table_flux(read_data(name)) == pytest.approx(flux, rel=rel), source
 
 
-@pytest.mark.parametrize("name", ["ael_asa15m_r2_2002", "lightolier_lsb24a28_1995", "erco_33499000_1995",
+@pytest.mark.parametrize("name", ["ael_asa15m_r2_2002", "lightolier_lsb24a28_1995", "ledalite_examp1_1995",
+                                  "erco_33499000_1995",
                                   "avad_38961024_quadrant_1995", "luxpy_test_quadrant_1995",
                                   "roadway_os8988_1995", "maxwell_luxeon_1995"])
 def test_luminaire_flux_is_at_most_its_lamp_lumens(name):

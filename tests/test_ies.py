@@ -77,7 +77,7 @@ def test_absolute_photometry_has_no_lumens():
     (lines_with({4: "1 1000 1 3 3 1 2 0 0 0"}), 9, "(do the angle counts on line 5 match the data?)"),
     (lines_with({9: "100 sixty 0"}), 10, "expected a number among the 6 candela values (2 rows of 3), found 'sixty'"),
     (lines_with({8: "100 -80 0"}), 9, "candela values must be >= 0"),
-    (lines_with({0: "IES:LM-63-2002"}), 1, "expected the header"),
+    (lines_with({0: "IESNA:LM-63-2005"}), 1, "expected the header"),
     (lines_with({3: "TILT=INCLUDE"}), 10, "file ends early: expected 1000 tilt angles"),
     (lines_with({3: "TILT=INCLUDE\n4\n1\n0\n1"}), 5, "lamp-to-luminaire geometry (1, 2 or 3) must be an integer from 1 to 3"),
     (lines_with({4: "1 1000 1 3 2 4 2 0 0 0"}), 5, "photometric type 4 is not one of 1 (C), 2 (B), 3 (A)"),
@@ -87,7 +87,7 @@ def test_absolute_photometry_has_no_lumens():
     (lines_with({7: "0 120"}), 8, "horizontal angles must be a single 0 or run 0-90, 0-180, 90-270 or 0-360"),
     (lines_with({5: "0 1 10"}), 6, "ballast factors must be > 0"),
     (GOOD.split("TILT")[0], 3, "file ends before the 'TILT=NONE' line"),
-    (lines_with({0: "IESNA:LM-63-2019"}), 1, "(the 2019 edition's tag is 'IES:LM-63-2019')"),
+    (lines_with({0: "IES:LM-63-2020"}), 1, "expected the header 'IES:LM-63-2019'"),
     (GOOD + "END\n5\n", 11, "unexpected 'END' after the last candela value"),
     (GOOD + "\x1a0 0 0", 11, "data after the DOS end-of-file mark (^Z)"),
     (lines_with({3: "TILT=missing.tlt"}), 4, "cannot read the tilt file"),
@@ -136,6 +136,18 @@ def test_every_edition_tag_and_its_second_ballast_number(tag, edition, expected)
     p = parse_quietly(lines_with({0: tag, 5: "0.5 0.8 10"}))
     assert p.edition == edition and p.version == tag
     assert p.candela[0, 0] == pytest.approx(expected)
+
+
+@pytest.mark.parametrize("tag,edition,proper", [
+    ("IESNA:LM-63-2019", "LM-63-2019", "IES:LM-63-2019"), ("IES:LM-63-2002", "LM-63-2002", "IESNA:LM-63-2002"),
+    ("IESNA95", "LM-63-1995", "IESNA:LM-63-1995"), ("IESNA:LM-63-1991", "LM-63-1991", "IESNA91")])
+def test_an_edition_year_in_another_form_is_read_with_a_warning(tag, edition, proper):
+    # The year fixes what the second ballast number means; the warning names the real tag.
+    with pytest.warns(UserWarning, match=f"line 1: '{tag}' is not an LM-63 edition tag: read as "
+                                         f"{edition} .whose first line is '{proper}'."):
+        p = ies.parse(lines_with({0: tag, 5: "0.5 0.8 10"}), where="lamp.ies")
+    assert p.edition == edition
+    assert p.candela[0, 0] == pytest.approx(100 * 0.5 * (0.8 if edition < "LM-63-2002" else 1))
 
 
 def test_1986_free_text_head_is_kept():
@@ -209,16 +221,31 @@ def test_every_layout_the_standard_defines(kind, vertical, horizontal, symmetry)
 REAL = sorted(f for f in os.listdir(DATA) if f.endswith(".ies") and not f.startswith("handmade"))
 
 
+# What real files may warn about: Radiance's example has the pre-standard tag IESNA95 and an
+# SCCS id line without brackets.
+REAL_WARNINGS = {"ledalite_examp1_1995.ies": ["'IESNA95' is not an LM-63 edition tag",
+                                              "not a '[KEYWORD] text' line, kept as free text"]}
+
+
+def read_real(name):
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        p = ies.read(os.path.join(DATA, name))
+    assert len(caught) == len(REAL_WARNINGS.get(name, []))
+    for warning, expected in zip(caught, REAL_WARNINGS.get(name, [])):
+        assert expected in str(warning.message)
+    return p
+
+
 @pytest.mark.parametrize("name", REAL)
 def test_real_files_parse(name):
-    p = parse_quietly(open(os.path.join(DATA, name), encoding="latin-1").read())
+    p = read_real(name)
     assert p.candela.shape == (len(p.horizontal), len(p.vertical)) and p.candela.max() > 0
     assert p.edition == {"1986": "LM-63-1986", "1995": "LM-63-1995", "2002": "LM-63-2002"}[name[-8:-4]]
 
 
 def test_real_files_cover_the_layouts():
-    symmetries = {parse_quietly(open(os.path.join(DATA, n), encoding="latin-1").read()).symmetry for n in REAL}
-    assert symmetries == {"axial", "quadrant", "bilateral", "bilateral_90_270", "none"}
+    assert {read_real(n).symmetry for n in REAL} == {"axial", "quadrant", "bilateral", "bilateral_90_270", "none"}
 
 
 def test_rotated_real_files_hold_the_same_rows():

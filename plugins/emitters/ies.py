@@ -17,11 +17,13 @@ The layout (LM-63-2002 section 5; the other editions differ in the first lines):
     n_vertical angles, n_horizontal angles, then n_horizontal rows of n_vertical candela values
 
 The edition tags: `IESNA91` (1991), `IESNA:LM-63-1995`, `IESNA:LM-63-2002`, `IES:LM-63-2019`.
-A first line that looks like a tag but is none of these (the non-existent
-`IESNA:LM-63-2019`, `IES:LM-63-2002`) is refused: the edition decides what the second
-ballast number means (1986-1995: the ballast-lamp photometric factor, which scales every
-candela value; 2002: "future use"; 2019: the file generation type), so a guessed edition
-could silently scale the light; the fix is a one-word edit of the first line.
+The edition decides what the second ballast number means (1986-1995: the ballast-lamp
+photometric factor, which scales every candela value; 2002: "future use"; 2019: the file
+generation type). A tag that names an edition's year in another form (Radiance's `IESNA95`,
+the non-existent `IESNA:LM-63-2019`, `IES:LM-63-2002`) is read as that edition with a warning
+naming the real tag: the year fixes that meaning, so nothing is guessed. A tag naming no
+edition (`IESNA:LM-63-2005`) is refused: the second number's meaning is unknown and a guess
+could silently scale the light. Any other first line starts a 1986 file's free text.
 
 Numbers may be split across lines freely and separated by blanks or commas; CRLF line ends
 are read. After the last candela value a DOS end-of-file mark (^Z), an `END` line or blank
@@ -63,6 +65,9 @@ EDITIONS = {"IES:LM-63-2019": "LM-63-2019", "IESNA:LM-63-2002": "LM-63-2002",
             "IESNA:LM-63-1995": "LM-63-1995", "IESNA91": "LM-63-1991"}
 # A first line that looks like an edition tag (IESNA..., IES:...); any other is 1986 free text.
 _TAG_LIKE = re.compile(r"^IES(NA)?\s*[:\d]|^IESNA\b", re.IGNORECASE)
+# An edition's year in a non-standard tag: IESNA95, IESNA:LM-63-2019, IES:LM-63-2002.
+_VARIANT_TAG = re.compile(r"^IES(?:NA)?\s*:?\s*(?:LM-63-)?(\d{2}|\d{4})$", re.IGNORECASE)
+_YEARS = ("1986", "1991", "1995", "2002", "2019")
 _KEYWORD = re.compile(r"^\[([^\]]*)\]\s*(.*)$")
 _TILT = re.compile(r"^TILT\s*=\s*(.*)$", re.IGNORECASE)
 # The editions whose second ballast number is the ballast-lamp photometric factor.
@@ -181,6 +186,14 @@ def _edition(lines, where):
     tag = lines[0].strip()
     if tag.upper() in EDITIONS:
         return EDITIONS[tag.upper()], tag
+    variant = _VARIANT_TAG.match(tag)
+    year = variant and next((y for y in _YEARS if variant.group(1) in (y, y[2:])), None)
+    if year:
+        edition = f"LM-63-{year}"
+        proper = {v: k for k, v in EDITIONS.items()}.get(edition, "no tag: free text until TILT=")
+        warnings.warn(f"{where}, line 1: '{tag}' is not an LM-63 edition tag: read as {edition} "
+                      f"(whose first line is '{proper}')", stacklevel=3)
+        return edition, tag
     if _TAG_LIKE.match(tag):
         hint = " (the 2019 edition's tag is 'IES:LM-63-2019')" if "2019" in tag else ""
         raise ShadelabError(f"{where}, line 1: expected the header 'IES:LM-63-2019', "
