@@ -351,3 +351,19 @@ def test_tilt_angle_applies_the_tilt_factor(name):
                                                "handmade_tilt_file": 0.8}[name])
     mean, err = ray_flux(data_file(name, tilt_angle=45), n=1 << 17)
     assert abs(mean - goniometric.table_flux(p) * p.tilt_factor(45)) <= 4 * err + 1e-3 * mean
+
+
+def test_type_b_vertical_symmetry_unfolds(tmp_path):
+    # V from 0 to 90: the distribution mirrors about the horizontal plane, I(H, -V) = I(H, V).
+    hv, v = np.arange(-90, 91, 10.0), np.arange(0, 91, 10.0)
+    h_grid, v_grid = np.meshgrid(np.radians(hv), np.radians(v), indexing="ij")
+    candela = 500 * np.cos(h_grid) ** 2 * np.cos(v_grid) * (1 + 0.3 * np.sin(h_grid))
+    (tmp_path / "b.ies").write_text(ies_text(2, v, hv, candela))
+    light = {"type": "goniometric", "filename": str(tmp_path / "b.ies")}
+    h, vv = np.meshgrid(hv[1:-1], v[:-1], indexing="ij")
+    up, _, _ = irradiance(light, b_dirs(h.ravel(), vv.ravel()))
+    down, _, _ = irradiance(light, b_dirs(h.ravel(), -vv.ravel()))
+    assert np.allclose(up[:, 0], candela[1:-1, :-1].ravel(), rtol=1e-4, atol=1e-3)
+    assert np.allclose(down, up, rtol=1e-5, atol=1e-4)
+    mean, err = ray_flux(light, n=1 << 17)
+    assert abs(mean - goniometric.table_flux(ies.read(str(tmp_path / "b.ies")))) <= 4 * err + 1e-4 * mean

@@ -102,6 +102,11 @@ def test_bad_files_give_one_clear_error(text, line, message):
     assert "\n" not in str(error.value)
 
 
+def test_utf8_byte_order_mark_is_dropped(tmp_path):
+    (tmp_path / "lamp.ies").write_bytes(b"\xef\xbb\xbf" + GOOD.encode())
+    assert ies.read(str(tmp_path / "lamp.ies")).edition == "LM-63-2002"
+
+
 def test_missing_file():
     with pytest.raises(ShadelabError, match="cannot read IES file 'nope.ies'"):
         ies.read("nope.ies")

@@ -74,16 +74,16 @@ _TILT = re.compile(r"^TILT\s*=\s*(.*)$", re.IGNORECASE)
 _FACTOR_EDITIONS = ("LM-63-1986", "LM-63-1991", "LM-63-1995")
 TYPES = {1: "C", 2: "B", 3: "A"}
 SYMMETRIES = {0.0: "axial", 90.0: "quadrant", 180.0: "bilateral", 360.0: "none"}
-GEOMETRIES = {1: "lamp vertical, base up or down, when the luminaire is aimed down",
-              2: "lamp horizontal, stays horizontal as the luminaire tilts",
-              3: "lamp horizontal, tilts with the luminaire"}
 
 
 @dataclasses.dataclass(frozen=True)
 class Tilt:
     """TILT data: candela multipliers by the luminaire's tilt from its measured position."""
 
-    geometry: int                 # lamp-to-luminaire geometry, 1, 2 or 3 (GEOMETRIES)
+    # Lamp-to-luminaire geometry: 1 lamp vertical (base up or down) when the luminaire is
+    # aimed down; 2 lamp horizontal, staying horizontal as the luminaire tilts; 3 lamp
+    # horizontal, tilting with the luminaire. Metadata: the factors already say the rest.
+    geometry: int
     angles: np.ndarray            # degrees, increasing
     factors: np.ndarray           # multiplying factors at those angles
     source: str = "INCLUDE"       # INCLUDE or the tilt file's path
@@ -195,10 +195,9 @@ def _edition(lines, where):
                       f"(whose first line is '{proper}')", stacklevel=3)
         return edition, tag
     if _TAG_LIKE.match(tag):
-        hint = " (the 2019 edition's tag is 'IES:LM-63-2019')" if "2019" in tag else ""
         raise ShadelabError(f"{where}, line 1: expected the header 'IES:LM-63-2019', "
                             "'IESNA:LM-63-2002', 'IESNA:LM-63-1995' or 'IESNA91' (or a 1986 "
-                            f"file's free text), found '{tag[:40]}'{hint}")
+                            f"file's free text), found '{tag[:40]}', which names no edition")
     return "LM-63-1986", ""
 
 
@@ -346,10 +345,12 @@ def parse(text: str, where: str = "IES file", directory: str = ".") -> Photometr
 def read(path: str) -> Photometry:
     """Parse an LM-63 file; errors name the file and the line; TILT=<file> is read next to it."""
     try:
-        with open(path, encoding="latin-1") as f:
-            text = f.read()
+        with open(path, "rb") as f:
+            data = f.read()
     except OSError as e:
         raise ShadelabError(f"cannot read IES file '{path}': {e.strerror}") from None
+    # LM-63 text is ASCII; Latin-1 reads any byte (accented keyword text); a UTF-8 BOM is dropped.
+    text = data.removeprefix(b"\xef\xbb\xbf").decode("latin-1")
     return parse(text, where=str(path), directory=os.path.dirname(os.path.abspath(path)))
 
 
