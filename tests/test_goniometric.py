@@ -367,3 +367,23 @@ def test_type_b_vertical_symmetry_unfolds(tmp_path):
     assert np.allclose(down, up, rtol=1e-5, atol=1e-4)
     mean, err = ray_flux(light, n=1 << 17)
     assert abs(mean - goniometric.table_flux(ies.read(str(tmp_path / "b.ies")))) <= 4 * err + 1e-4 * mean
+
+
+@pytest.mark.parametrize("name", ["handmade_type_b", "handmade_type_a", "handmade_90_270"])
+def test_scalar_variant_gives_the_llvm_values(variant, name):
+    # The frames of types A and B and the unfolded layouts run one ray at a time in scalar_rgb.
+    points = [[-0.5, 0.3, 1.0], [0.4, -0.2, 0.7], [0.1, 0.9, 0.2]]
+    u = [(0.3, 0.7), (0.8, 0.1), (0.55, 0.45)]
+    expected = irradiance(data_file(name), points)[0][:, 0]
+    rays = [mi.load_dict(data_file(name)).sample_ray(0.0, 0.5, mi.Point2f(0.5), mi.Point2f(*s)) for s in u]
+    expected_rays = [(np.array(r.d).ravel(), np.array(w).ravel()[0]) for r, w in rays]
+    variant("scalar_rgb")
+    light = mi.load_dict(data_file(name))
+    for p, value in zip(points, expected):
+        it = mi.Interaction3f()
+        it.p = mi.Point3f(*p)
+        _, got = light.sample_direction(it, mi.Point2f(0.5))
+        assert got[0] == pytest.approx(value, rel=1e-4)
+    for s, (d, w) in zip(u, expected_rays):
+        ray, weight = light.sample_ray(0.0, 0.5, mi.Point2f(0.5), mi.Point2f(*s))
+        assert np.allclose(np.array(ray.d), d, atol=1e-4) and weight[0] == pytest.approx(w, rel=1e-4)
