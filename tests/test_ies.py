@@ -205,7 +205,9 @@ def test_tilt_include_and_tilt_file_are_read(tmp_path):
     assert q.tilt.source == str(tmp_path / "lamp.tlt") and q.tilt_factor(45) == pytest.approx(0.75)
     with pytest.warns(UserWarning, match="outside the TILT table"):
         assert q.tilt_factor(120) == pytest.approx(0.5)
-    assert ies.parse(GOOD).tilt_factor(30) == 1.0
+    assert ies.parse(GOOD).tilt_factor(0) == 1.0
+    with pytest.warns(UserWarning, match="tilt_angle 30 has no effect: the file has no TILT data"):
+        assert ies.parse(GOOD).tilt_factor(30) == 1.0
 
 
 @pytest.mark.parametrize("kind,vertical,horizontal,symmetry", [

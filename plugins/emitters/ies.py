@@ -118,8 +118,12 @@ class Photometry:
     def tilt_factor(self, tilt_angle: float) -> float:
         """The TILT multiplier for a luminaire tilted `tilt_angle` degrees from its measured
         position, linearly interpolated in the tilt table (1 without TILT data). Outside the
-        table the nearest end value holds, with a warning."""
+        table the nearest end value holds, with a warning; without TILT data a non-zero angle
+        warns that it changes nothing."""
         if self.tilt is None:
+            if tilt_angle != 0:
+                warnings.warn(f"tilt_angle {tilt_angle:g} has no effect: the file has no TILT data "
+                              "(tilt_angle scales the lamp output; to_world aims the light)", stacklevel=2)
             return 1.0
         angles = self.tilt.angles
         if not angles[0] <= tilt_angle <= angles[-1]:
