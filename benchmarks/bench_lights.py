@@ -44,10 +44,15 @@ def main() -> int:
     # 2b. real and hand-made files from tests/data/ies: table flux against the published flux
     # (lumens, or lamp lumens x the LDT twin's light output ratio), and sample_ray's.
     data = os.path.join(ROOT, "tests", "data", "ies")
+    shared_ies = os.path.join(ROOT, "..", "shared", "data", "ies")   # the real files (README there)
     with open(os.path.join(data, "published_flux.csv"), newline="") as f:
         published = list(csv.DictReader(f))
     for row in published:
-        path = os.path.join(data, f"{row['file']}.ies")
+        path = next((p for p in (os.path.join(d, f"{row['file']}.ies") for d in (data, shared_ies))
+                     if os.path.exists(p)), None)
+        if path is None:
+            print(f"skipped {row['file']}: not in tests/data/ies or ../shared/data/ies")
+            continue
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")          # the ^Z / END files warn, as they should
             table = goniometric.table_flux(ies.read(path))

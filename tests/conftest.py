@@ -37,6 +37,20 @@ def variant():
         shadelab.set_variant(previous)
 
 
+IES_DATA = os.path.join(os.path.dirname(__file__), "data", "ies")
+
+
+def ies_path(name):
+    """An IES test file: hand-made ones ship in tests/data/ies; the real ones from outside the
+    project (listed in tests/data/ies/real_files.txt) are read from ../shared/data/ies, and a
+    test that needs an absent one is skipped with the reason."""
+    for folder in (IES_DATA, os.path.join(SHARED_DATA, "ies")):
+        path = os.path.abspath(os.path.join(folder, name))
+        if os.path.exists(path):
+            return path
+    pytest.skip(f"{name} not available (real IES files are read from ../shared/data/ies)")
+
+
 def shared_path(*parts):
     """Path into ../shared/data, or skip the test with the reason when it is absent."""
     path = os.path.abspath(os.path.join(SHARED_DATA, *parts))

@@ -7,6 +7,7 @@ import mitsuba as mi
 import numpy as np
 import pytest
 
+from conftest import ies_path
 from light_checks import (chi2_ray_directions, irradiance, ray_flux, render, sampled_rays,
                           small_scene)
 from shadelab.plugins.emitters import goniometric, ies
@@ -209,14 +210,14 @@ PUBLISHED = published_flux()
 
 
 def data_file(name, **extra):
-    return dict({"type": "goniometric", "filename": os.path.join(DATA, f"{name}.ies")}, **extra)
+    return dict({"type": "goniometric", "filename": ies_path(f"{name}.ies")}, **extra)
 
 
 def read_data(name):
     import warnings
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")            # ^Z / END files warn, as they should
-        return ies.read(os.path.join(DATA, f"{name}.ies"))
+        return ies.read(ies_path(f"{name}.ies"))
 
 
 @pytest.mark.parametrize("name,flux,rel,source", PUBLISHED, ids=[p[0] for p in PUBLISHED])

@@ -6,6 +6,7 @@ import warnings
 import numpy as np
 import pytest
 
+from conftest import ies_path
 from shadelab.errors import ShadelabError
 from shadelab.plugins.emitters import ies
 
@@ -225,7 +226,8 @@ def test_every_layout_the_standard_defines(kind, vertical, horizontal, symmetry)
 
 # ---- real files from outside the project (tests/data/ies/README.md) -----------------------
 
-REAL = sorted(f for f in os.listdir(DATA) if f.endswith(".ies") and not f.startswith("handmade"))
+with open(os.path.join(DATA, "real_files.txt")) as _f:
+    REAL = sorted(line.strip() for line in _f if line.strip())
 
 
 # What real files may warn about: Radiance's example has the pre-standard tag IESNA95 and an
@@ -237,7 +239,7 @@ REAL_WARNINGS = {"ledalite_examp1_1995.ies": ["'IESNA95' is not an LM-63 edition
 def read_real(name):
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        p = ies.read(os.path.join(DATA, name))
+        p = ies.read(ies_path(name))
     assert len(caught) == len(REAL_WARNINGS.get(name, []))
     for warning, expected in zip(caught, REAL_WARNINGS.get(name, [])):
         assert expected in str(warning.message)
@@ -259,6 +261,6 @@ def test_rotated_real_files_hold_the_same_rows():
     # luxpy's test lamp, measured with the 0-180 symmetry plane and turned by 90 degrees (its
     # plane then 90-270): the rows are the same, in the order I_rot(phi) = I(phi + 90) gives.
     for name in ("testlamp_c0c180", "testlamp_c90c270"):
-        a, b = (ies.read(os.path.join(DATA, f"{name}{s}_1995.ies")) for s in ("", "_rot"))
+        a, b = (ies.read(ies_path(f"{name}{s}_1995.ies")) for s in ("", "_rot"))
         assert {a.symmetry, b.symmetry} == {"bilateral", "bilateral_90_270"}
         assert np.allclose(a.candela, b.candela[::-1]) or np.allclose(a.candela, b.candela)
