@@ -257,8 +257,8 @@ class Disney(Model):
         return params
 
     def f(self, p, wi, wo):
-        from shadelab.plugins.bsdfs import disney
-        return disney.disney_f(wi, wo, p)
+        from shadelab.plugins.bsdfs import disney_math
+        return disney_math.disney_f(wi, wo, p)
 
     def initial(self, rng, restart, samples):
         roughness, metallic = self.STARTS[restart % len(self.STARTS)]

@@ -10,7 +10,7 @@ from bsdf_checks import (albedo, all_finite, direction, eval_pairs, make_si, ran
                          sample_weights)
 from lobes_checks import assert_sample_agrees_with_eval_pdf
 from shadelab.plugins.bsdfs import microfacet as mf
-from shadelab.plugins.bsdfs.disney import FRESNEL_MODES, SCALAR_PARAMS, disney_f
+from shadelab.plugins.bsdfs.disney_math import FRESNEL_MODES, SCALAR_PARAMS, disney_f
 
 
 def disney(**params):
@@ -55,10 +55,13 @@ def test_clearcoat_is_principled_divided_by_4_cos_cos():
 def test_clearcoat_at_gloss_1_is_float_exact():
     """At alpha = 0.001 our GTR1 matches float64 near the peak, where principled's float32
     form 1 + (alpha^2 - 1) cos^2 is off by ~1% (the one larger difference in the table)."""
-    cos = np.linspace(0.9999, 1.0, 200).astype(np.float32).astype(np.float64)
+    theta = np.linspace(0, 0.014, 200)
+    h = np.stack([np.sin(theta), 0 * theta, np.cos(theta)], -1).astype(np.float32).astype(np.float64)
     a2 = 1e-6
-    exact = (a2 - 1) / (np.pi * np.log(a2) * (a2 * cos ** 2 + (1 - cos ** 2)))
-    np.testing.assert_allclose(mf.D_GTR1(mi.Float(0.001), mi.Float(cos)), exact, rtol=2e-4)
+    cos2 = h[:, 2] ** 2 / np.sum(h ** 2, -1)
+    exact = (a2 - 1) / (np.pi * np.log(a2) * (a2 * cos2 + (1 - cos2)))
+    np.testing.assert_allclose(mf.D_GTR1(mi.Float(0.001), mi.Vector3f(h[:, 0], h[:, 1], h[:, 2])),
+                               exact, rtol=1e-5)
     wi, wo = dc.direction_pairs(8000)
     errors = dc.relative_errors(dc.CLEARCOAT_GLOSS_1[0], wi, wo, clearcoat_normalised=True)
     assert np.median(errors) < 1e-4 and errors.max() < 0.03
@@ -268,7 +271,8 @@ def test_disney_f_is_the_plugins_eval_without_cosine():
 def test_traverse_exposes_every_parameter_as_differentiable():
     params = mi.traverse(mi.load_dict(disney()))
     names = {k.split(".")[0] for k in params.keys()}
-    assert names == set(SCALAR_PARAMS) | {"base_color"}
+    # spec_trans too, as principled: it may become non-zero through params.update().
+    assert names == set(SCALAR_PARAMS) | {"base_color", "spec_trans"}
     assert all(not params.flags(k) & mi.ParamFlags.NonDifferentiable for k in params.keys())
 
 
@@ -321,7 +325,7 @@ def test_out_of_range_texture_is_a_load_error():
 
 
 @pytest.mark.parametrize("props, message", [
-    ({"eta": 1.5, "specular": 0.5}, "both eta and specular"), ({"eta": 0.9}, "eta must be"),
+    ({"eta": 1.5, "specular": 0.5}, "both eta and specular"), ({"eta": 0.0}, "eta must be"),
     ({"spec_trans": 1.5}, "spec_trans = 1.5"), ({"flatness": 0.5}, "subsurface"),
     ({"fresnel": "exact"}, "fresnel = 'exact'")])
 def test_unsupported_parameters_are_named(props, message):

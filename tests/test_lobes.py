@@ -40,9 +40,9 @@ def test_cos_power_broadcasts_float_and_colour():
 def test_reflect_and_half_vector():
     w = _v([0.3, -0.4, np.sqrt(0.75)])
     np.testing.assert_allclose(np.array(lobes.reflect(w)).ravel(), [-0.3, 0.4, np.sqrt(0.75)], rtol=1e-6)
-    h = lobes.half_vector(_v([0.6, 0, 0.8]), _v([-0.6, 0, 0.8]))
+    h = lobes.half_vector_or_zero(_v([0.6, 0, 0.8]), _v([-0.6, 0, 0.8]))
     np.testing.assert_allclose(np.array(h).ravel(), [0, 0, 1], atol=1e-7)
-    opposite = lobes.half_vector(_v([0.6, 0, 0.8]), _v([-0.6, 0, -0.8]))
+    opposite = lobes.half_vector_or_zero(_v([0.6, 0, 0.8]), _v([-0.6, 0, -0.8]))
     assert np.all(np.array(opposite) == 0)           # wo = -wi: zero, not NaN
 
 
@@ -106,10 +106,13 @@ def test_lafortune_identities():
 
 
 def test_lafortune_per_channel_coefficients():
-    wi, wo = _v([0.3, 0.1, 0.9]), _v([-0.2, 0.0, 0.95])
+    # The lobes take unit directions (module docstring): 1 - l.C.e is formed from |C e - l|.
+    e, l = np.array([0.3, 0.1, 0.9]), np.array([-0.2, 0.0, 0.95])
+    e, l = e / np.linalg.norm(e), l / np.linalg.norm(l)
+    wi, wo = _v(e), _v(l)
     value = np.array(lobes.lafortune_lobe(wi, wo, mi.Color3f(-1.0, -0.5, 0.0), -1.0, 1.0,
                                           mi.Color3f(2.0, 3.0, 4.0))).ravel()
-    base = np.array([-1.0, -0.5, 0.0]) * 0.3 * -0.2 - 0.1 * 0.0 + 0.9 * 0.95
+    base = np.array([-1.0, -0.5, 0.0]) * e[0] * l[0] - e[1] * l[1] + e[2] * l[2]
     np.testing.assert_allclose(value, base ** [2.0, 3.0, 4.0], rtol=1e-5)
 
 

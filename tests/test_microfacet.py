@@ -7,6 +7,7 @@ import pytest
 
 from bsdf_checks import direction, random_hemisphere
 from shadelab.plugins.bsdfs import microfacet as mf
+from shadelab.plugins.bsdfs.numerics import half_vector_up
 
 
 def vec(a):
@@ -25,10 +26,10 @@ def hemisphere_grid(n_theta=1500, n_phi=96):
 
 
 NDFS = {
-    "ggx": lambda a, h: mf.D_GGX(mi.Float(a), h.z),
+    "ggx": lambda a, h: mf.D_GGX(mi.Float(a), h),
     "ggx_aniso": lambda a, h: mf.D_GGX_aniso(mi.Float(a), mi.Float(a / 3), h),
-    "gtr1": lambda a, h: mf.D_GTR1(mi.Float(a), h.z),
-    "beckmann": lambda a, h: mf.D_Beckmann(mi.Float(a), h.z),
+    "gtr1": lambda a, h: mf.D_GTR1(mi.Float(a), h),
+    "beckmann": lambda a, h: mf.D_Beckmann(mi.Float(a), h),
 }
 
 
@@ -44,7 +45,7 @@ def test_ndf_projected_area_is_one(ndf, alpha):
 def test_ggx_matches_mitsuba_microfacet_distribution():
     """D, separable G and the visible-normal pdf agree with mi.MicrofacetDistribution (GGX)."""
     wi, wo = vec(random_hemisphere(4000, 1)), vec(random_hemisphere(4000, 2))
-    h = mf.half_vector(wi, wo)
+    h = half_vector_up(wi, wo)
     ax, ay = 0.3, 0.07
     ref = mi.MicrofacetDistribution(mi.MicrofacetType.GGX, ax, ay)
     a_x, a_y = mi.Float(ax), mi.Float(ay)
@@ -57,7 +58,7 @@ def test_ggx_matches_mitsuba_microfacet_distribution():
 
 def test_isotropic_ggx_is_the_aniso_one_with_equal_alphas():
     h = vec(random_hemisphere(1000, 3))
-    np.testing.assert_allclose(mf.D_GGX(mi.Float(0.2), h.z),
+    np.testing.assert_allclose(mf.D_GGX(mi.Float(0.2), h),
                                mf.D_GGX_aniso(mi.Float(0.2), mi.Float(0.2), h), rtol=1e-5)
 
 
@@ -72,14 +73,14 @@ def test_masking_normalisation(alpha):
         wo_v = mi.Vector3f(*wo)
         g1 = np.array(mf.G1_Smith_GGX(a, a, wo_v, h))
         proj = np.maximum(dirs @ np.array(wo), 0)
-        integral = np.sum(g1 * proj * np.array(mf.D_GGX(a, h.z)) * weights)
+        integral = np.sum(g1 * proj * np.array(mf.D_GGX(a, h)) * weights)
         assert integral == pytest.approx(wo[2], rel=3e-3, abs=1e-4)
 
 
 def test_height_correlated_shadowing_bounds_the_separable_one():
     """0 <= G1(wi) G1(wo) <= 1 / (1 + Lambda(wi) + Lambda(wo)) <= 1 (Heitz 2014, sec. 6)."""
     wi, wo = vec(random_hemisphere(5000, 4)), vec(random_hemisphere(5000, 5))
-    h = mf.half_vector(wi, wo)
+    h = half_vector_up(wi, wo)
     a_x, a_y = mi.Float(0.4), mi.Float(0.1)
     sep = np.array(mf.G_Smith_separable(a_x, a_y, wi, wo, h))
     cor = np.array(mf.G_Smith_correlated(a_x, a_y, wi, wo, h))
@@ -159,8 +160,8 @@ def test_no_nan_in_values_or_gradients_at_extremes():
     s = np.sqrt(1 - 1e-14)
     v = mi.Vector3f([s, 0, 0, 0], [0, 0, 0, 0], [1e-7, 1, 1, 1])
     n = mi.Vector3f(0, 0, 1)
-    total = (mf.D_GGX(alpha, n.z) + mf.D_GGX_aniso(alpha, alpha, n) + mf.D_GTR1(alpha, n.z)
-             + mf.D_Beckmann(alpha, v.z) + mf.G_Smith_separable(alpha, alpha, v, v, n)
+    total = (mf.D_GGX(alpha, n) + mf.D_GGX_aniso(alpha, alpha, n) + mf.D_GTR1(alpha, n)
+             + mf.D_Beckmann(alpha, v) + mf.G_Smith_separable(alpha, alpha, v, v, n)
              + mf.G_Smith_correlated(alpha, alpha, v, v, n) + mf.pdf_vndf_GGX(v, n, alpha, alpha))
     dr.backward(dr.sum(total))
     assert np.all(np.isfinite(np.array(total))) and np.all(np.isfinite(np.array(dr.grad(alpha))))

@@ -46,7 +46,7 @@ def lobe_pdf(lobe: SamplingLobe, wi, wo):
     """Solid-angle density of sample_lobe at wo."""
     if not lobe.over_half_vector:
         return lobes.cos_power_pdf(dr.dot(lobe.axis, wo), lobe.exponent)
-    h = lobes.half_vector(wi, wo)
+    h = lobes.half_vector_or_zero(wi, wo)
     wi_dot_h = dr.dot(wi, h)
     # Jacobian of wo = reflect(wi, h): d(omega_h) / d(omega_o) = 1 / (4 wi.h).
     pdf = lobes.cos_power_pdf(dr.dot(lobe.axis, h), lobe.exponent) / dr.maximum(4.0 * wi_dot_h, lobes.EPS)

@@ -1,267 +1,24 @@
-"""The Disney principled BRDF (Burley 2012, BRDF Explorer's disney.brdf) as the plugin ``disney``.
-
-    f(wi, wo) = (1 - metallic) [ C_d / pi  lerp(f_d, f_ss, subsurface)  +  f_sheen ]
-              + F(wo.h) D_GTR2(h) G(wi, wo) / (4 (n.wi)(n.wo))                        specular
-              + clearcoat / 4  F_Schlick(0.04, wo.h) D_GTR1(h) G_0.25 / (4 (n.wi)(n.wo))  clearcoat
-
-    f_d     = (1 + (F_D90 - 1) F_L) (1 + (F_D90 - 1) F_V),   F_D90 = 1/2 + 2 roughness cos_d^2
-    f_ss    = 1.25 (F_ss (1 / (n.wi + n.wo) - 1/2) + 1/2),   F_ss  = same form with F_SS90 = roughness cos_d^2
-    f_sheen = sheen lerp(1, C_tint, sheen_tint) (1 - cos_d)^5
-    C_tint  = C_d / luminance(C_d),  C_spec0 = lerp(0.08 specular lerp(1, C_tint, spec_tint), C_d, metallic)
-    alpha_x = max(0.001, roughness^2 / aspect), alpha_y = max(0.001, roughness^2 aspect),
-    aspect  = sqrt(1 - 0.9 anisotropic),  alpha_cc = lerp(0.1, 0.001, clearcoat_gloss)
-
-with F_L = (1 - n.wi)^5, F_V = (1 - n.wo)^5, cos_d = wo.h and G the separable Smith GGX term.
-
-The Fresnel factor F of the specular lobe has two modes (plugin parameter ``fresnel``):
-
-- ``schlick`` (default, Burley 2012): F = F_Schlick(C_spec0, cos_d).
-- ``dielectric`` (what Mitsuba 3.9.1's ``principled`` does): the untinted non-metal part
-  (1 - metallic)(1 - spec_tint) uses the exact dielectric Fresnel with
-  eta = (1 + sqrt(0.08 specular)) / (1 - sqrt(0.08 specular)) (so that f0 = 0.08 specular),
-  the tinted and metal parts stay Schlick. Since F_Schlick is affine in f0 and the three
-  weights sum to one, that is F_Schlick(C_spec0) + (1-m)(1-st) (F_dielectric - F_Schlick(0.08 s)).
-
-Specular transmission (``spec_trans``, Mitsuba's principled and Burley 2015): a rough
-dielectric BTDF with the same GGX roughness, relative IOR ``eta`` (given, or derived from
-``specular`` as above) and tint sqrt(C_d), weighted (1 - metallic) spec_trans; diffuse and
-sheen are weighted (1 - spec_trans). The transmissive part is one dielectric: in the
-``schlick`` mode its untinted reflection (1 - metallic)(1 - spec_tint) spec_trans uses the
-exact Fresnel too (the same sum as above with that weight), so that reflection and
-transmission share one F and their albedo stays <= 1. With spec_trans the BSDF is two-sided: seen from inside
-(wi below the surface) it has only the dielectric reflection (1 - metallic) spec_trans
-F D G / (4 |n.wi| |n.wo|) and the transmission, both with the exact Fresnel in either mode.
-
-    f_t = (1 - metallic) spec_trans sqrt(C_d) |wi.h| |wo.h| eta^2 (1 - F) D G
-          / (|n.wi| |n.wo| (wi.h + eta wo.h)^2)          (Walter et al. 2007, eq. 21)
-
-Luminance is Mitsuba's (CIE Y of linear sRGB, as ``principled``), where disney.brdf uses the
-approximation 0.3 R + 0.6 G + 0.1 B. The model is not energy conserving: the diffuse
-retro-reflection, the sheen and the clearcoat add to the specular (as in Burley 2012).
+"""The Disney principled BSDF as the Mitsuba plugin ``disney``: parameters, components and
+flags, the sampling mixture. Its formula and every lobe are in ``disney_math`` (pure Dr.Jit
+functions that the fitter uses too); the microfacet terms in ``microfacet``.
 """
 import drjit as dr
 import mitsuba as mi
 import numpy as np
 
 from shadelab.errors import ShadelabError
+from shadelab.plugins.bsdfs.disney_math import (
+    DEFAULTS, _with_defaults, alpha_clearcoat, alpha_xy, dielectric_half_vector, disney_lobes,
+    lobe_weights, transmission_lobes)
 from shadelab.plugins.bsdfs.microfacet import (
-    D_GGX_aniso, D_GTR1, F_Schlick, F_dielectric, G_Smith_separable, f0_from_eta,
-    f_transmission, half_vector, pdf_GTR1, pdf_vndf_GGX, reflect, reflection_jacobian,
-    refraction_half_vector, refraction_jacobian, sample_GTR1, sample_vndf_GGX, schlick_weight)
+    f0_from_eta, pdf_GTR1, pdf_vndf_GGX, reflection_jacobian, refraction_jacobian, sample_GTR1,
+    sample_vndf_GGX)
+from shadelab.plugins.bsdfs.numerics import (
+    PROB_FLOOR, as_point2, as_vector, half_vector_up, reflect_about)
 
-# Parameter defaults, those of Mitsuba's principled, so that a scene can swap the two.
-DEFAULTS = {"base_color": 0.5, "roughness": 0.5, "metallic": 0.0, "specular": 0.5,
-            "spec_tint": 0.0, "anisotropic": 0.0, "sheen": 0.0, "sheen_tint": 0.0,
-            "clearcoat": 0.0, "clearcoat_gloss": 0.0, "subsurface": 0.0}
-FRESNEL_MODES = ("schlick", "dielectric")
-SCALAR_PARAMS = tuple(k for k in DEFAULTS if k != "base_color")
-
-# Clearcoat: a fixed IOR 1.5 (f0 = 0.04) layer with Smith roughness 0.25 (Burley 2012).
-CLEARCOAT_F0 = 0.04
-CLEARCOAT_G_ALPHA = 0.25
-# A rough upper estimate of the sheen lobe's albedo, used only to weigh its sampling.
-SHEEN_ALBEDO = 0.1
-# With spec_trans, specular 0 (eta = 1: no refraction, h undefined) counts as this, as in
-# principled.
-MIN_SPECULAR_TRANSMISSIVE = 1e-3
-# Least probability weight of the specular lobe: its grazing Fresnel term never vanishes.
-MIN_SPECULAR_WEIGHT = 0.02
-
-
-# ---------------------------------------------------------------------------------------
-# Colours and roughness
-# ---------------------------------------------------------------------------------------
-
-def luminance(color, wavelengths=None):
-    """CIE Y of a linear colour (needs the wavelengths in spectral variants)."""
-    return mi.luminance(color, wavelengths) if mi.is_spectral else mi.luminance(color)
-
-
-def tint(base_color, lum):
-    """C_tint = C_d / luminance(C_d): the hue and saturation of the base colour (1 if black)."""
-    return dr.select(lum > 0, base_color / dr.maximum(lum, 1e-20), 1)
-
-
-def c_spec0(base_color, c_tint, specular, spec_tint, metallic):
-    """Specular colour at normal incidence: lerp(0.08 specular lerp(1, C_tint, spec_tint), C_d, m)."""
-    return dr.lerp(0.08 * specular * dr.lerp(1, c_tint, spec_tint), base_color, metallic)
-
-
-def eta_from_specular(specular):
-    """The relative IOR whose f0 is 0.08 specular: (1 + sqrt(0.08 s)) / (1 - sqrt(0.08 s))."""
-    r = dr.sqrt(dr.clip(0.08 * specular, 0, 0.99))
-    return (1 + r) / (1 - r)
-
-
-def alpha_xy(roughness, anisotropic):
-    """GGX roughness along tangent and bitangent from the perceptual roughness (Burley 2012)."""
-    aspect = dr.sqrt(1 - 0.9 * anisotropic)
-    r2 = dr.square(roughness)
-    return dr.maximum(0.001, r2 / aspect), dr.maximum(0.001, r2 * aspect)
-
-
-def alpha_clearcoat(clearcoat_gloss):
-    return dr.lerp(0.1, 0.001, clearcoat_gloss)
-
-
-# ---------------------------------------------------------------------------------------
-# Lobes (values of f, without the cosine)
-# ---------------------------------------------------------------------------------------
-
-def fd_burley(roughness, F_L, F_V, cos_d):
-    """Burley's diffuse factor with retro-reflection: (1 + (F_D90 - 1) F_L)(1 + (F_D90 - 1) F_V)."""
-    fd90 = 0.5 + 2 * roughness * dr.square(cos_d)
-    return dr.lerp(1, fd90, F_L) * dr.lerp(1, fd90, F_V)
-
-
-def fss_hanrahan_krueger(roughness, F_L, F_V, cos_d, cos_i, cos_o):
-    """Burley's fake subsurface (after Hanrahan-Krueger): 1.25 (F_ss (1/(n.l + n.v) - 1/2) + 1/2)."""
-    fss90 = roughness * dr.square(cos_d)
-    fss = dr.lerp(1, fss90, F_L) * dr.lerp(1, fss90, F_V)
-    # n.l + n.v > 0 on the active set; the floor keeps the rest finite for gradients.
-    return 1.25 * (fss * (1 / dr.maximum(cos_i + cos_o, 1e-7) - 0.5) + 0.5)
-
-
-def f_specular(F, D, G, cos_i, cos_o):
-    """The microfacet specular F D G / (4 (n.l)(n.v)), the denominator kept positive."""
-    return F * D * G / dr.maximum(4 * cos_i * cos_o, 1e-30)
-
-
-def fresnel_specular(p, c0, cos_d):
-    """F of the specular lobe in the chosen mode (see the module docstring)."""
-    F = F_Schlick(c0, cos_d)
-    # A constant spec_trans = 0 (a BRDF) adds nothing: skipped, so that no F_dielectric
-    # gradient at eta = 1 enters through a zero weight.
-    transmissive = not (isinstance(p["spec_trans"], float) and p["spec_trans"] == 0)
-    if p["fresnel"] == "dielectric" or transmissive:
-        w_dielectric = (1 - p["metallic"]) * (1 - p["spec_tint"])
-        if p["fresnel"] == "schlick":
-            w_dielectric = w_dielectric * p["spec_trans"]
-        F0 = 0.08 * p["specular"]
-        F += w_dielectric * (F_dielectric(cos_d, p["eta"]) - F_Schlick(F0, cos_d))
-    return F
-
-
-def _with_defaults(params):
-    p = {"fresnel": "schlick", "spec_trans": 0.0, **DEFAULTS, **params}
-    if p["fresnel"] not in FRESNEL_MODES:
-        raise ShadelabError(f"disney: fresnel = '{p['fresnel']}' is unknown; "
-                            f"use one of {', '.join(FRESNEL_MODES)}")
-    if "eta" not in p:
-        specular = p["specular"]
-        if "spec_trans" in params:
-            specular = dr.maximum(specular, MIN_SPECULAR_TRANSMISSIVE)
-        p["eta"] = eta_from_specular(specular)
-    return p
-
-
-def disney_lobes(wi, wo, params, wavelengths=None):
-    """The lobes of the Disney BRDF f(wi, wo) (no cosine factor), as a dict of mi.Spectrum:
-    ``diffuse`` (Burley diffuse blended with fake subsurface, times 1 - metallic), ``sheen``,
-    ``specular`` and ``clearcoat``. Same arguments as :func:`disney_f`."""
-    p = _with_defaults(params)
-    base = mi.Spectrum(p["base_color"])
-    above = (wi.z > 0) & (wo.z > 0)
-    cos_i, cos_o = dr.maximum(wi.z, 0), dr.maximum(wo.z, 0)   # n.l := max(0, n.l)
-    h = half_vector(wi, wo)
-    cos_d = dr.clip(dr.dot(wo, h), 0, 1)
-    F_L, F_V, F_H = schlick_weight(cos_i), schlick_weight(cos_o), schlick_weight(cos_d)
-
-    c_tint = tint(base, luminance(base, wavelengths))
-    diffuse_weight = (1 - p["metallic"]) * (1 - p["spec_trans"])
-
-    # 1. Diffuse: Burley diffuse with retro-reflection, blended with the fake subsurface.
-    fd = fd_burley(p["roughness"], F_L, F_V, cos_d)
-    fss = fss_hanrahan_krueger(p["roughness"], F_L, F_V, cos_d, cos_i, cos_o)
-    diffuse = base * (diffuse_weight * dr.inv_pi * dr.lerp(fd, fss, p["subsurface"]))
-
-    # 2. Sheen: a grazing retro-reflective tint, part of the non-metal response.
-    sheen = dr.lerp(1, c_tint, p["sheen_tint"]) * (diffuse_weight * p["sheen"] * F_H)
-
-    # 3. Specular: anisotropic GGX with the Fresnel of C_spec0.
-    ax, ay = alpha_xy(p["roughness"], p["anisotropic"])
-    c0 = c_spec0(base, c_tint, p["specular"], p["spec_tint"], p["metallic"])
-    specular = fresnel_specular(p, c0, cos_d) * f_specular(
-        1, D_GGX_aniso(ax, ay, h), G_Smith_separable(ax, ay, wi, wo, h), cos_i, cos_o)
-
-    # 4. Clearcoat: GTR1 with a fixed Schlick f0 = 0.04 and Smith G of roughness 0.25.
-    g_cc = G_Smith_separable(CLEARCOAT_G_ALPHA, CLEARCOAT_G_ALPHA, wi, wo, h)
-    clearcoat = 0.25 * p["clearcoat"] * f_specular(
-        F_Schlick(CLEARCOAT_F0, cos_d), D_GTR1(alpha_clearcoat(p["clearcoat_gloss"]), h.z),
-        g_cc, cos_i, cos_o)
-
-    lobes = {"diffuse": diffuse, "sheen": sheen, "specular": specular,
-             "clearcoat": mi.Spectrum(clearcoat)}
-    return {k: dr.select(above, v, 0) for k, v in lobes.items()}
-
-
-def dielectric_half_vector(wi, wo, eta):
-    """(h, eta_path) of the spec_trans lobes: h = normalize(wi + eta_path wo) for refraction,
-    the ordinary half vector for reflection, both turned up; eta_path = eta_o / eta_i."""
-    eta_path = dr.select(wi.z > 0, eta, 1 / eta)
-    return refraction_half_vector(wi, wo, dr.select(wi.z * wo.z > 0, 1, eta_path)), eta_path
-
-
-def transmission_lobes(wi, wo, params, radiance=True):
-    """The spec_trans lobes that :func:`disney_lobes` (a BRDF above the surface) lacks, as a
-    dict of mi.Spectrum without the cosine factor: ``transmission`` (wi and wo on opposite
-    sides) and ``inner_specular`` (the dielectric reflection seen from inside, wi and wo
-    below). ``radiance``: radiance transport, which carries the 1 / eta^2 solid-angle
-    compression of refraction (Veach 1997, sec. 5.2); False for importance."""
-    p = _with_defaults(params)
-    weight = (1 - p["metallic"]) * p["spec_trans"]
-    h, eta_path = dielectric_half_vector(wi, wo, p["eta"])
-    F = F_dielectric(dr.dot(wi, h), p["eta"])
-    ax, ay = alpha_xy(p["roughness"], p["anisotropic"])
-    D = D_GGX_aniso(ax, ay, h)
-    G = G_Smith_separable(ax, ay, wi, wo, h, two_sided=True)
-    cos_i, cos_o = dr.abs(wi.z), dr.abs(wo.z)
-    inner = weight * f_specular(F, D, G, cos_i, cos_o)
-    T = (1 - F) / dr.square(eta_path) if radiance else 1 - F
-    transmission = (dr.sqrt(mi.Spectrum(p["base_color"]))
-                    * (weight * f_transmission(T, D, G, wi, wo, h, eta_path)))
-    return {"inner_specular": mi.Spectrum(dr.select((wi.z < 0) & (wo.z < 0), inner, 0)),
-            "transmission": dr.select(wi.z * wo.z < 0, transmission, 0)}
-
-
-def disney_f(wi, wo, params, wavelengths=None):
-    """The Disney BRDF f(wi, wo) without the cosine factor, as mi.Spectrum (Color3f in RGB).
-
-    disney_f(wi: mi.Vector3f, wo: mi.Vector3f, params: dict, wavelengths=None) -> mi.Spectrum
-
-    wi, wo are unit vectors in the local shading frame (normal +z, tangent +x). ``params``
-    maps the plugin's parameter names (base_color, roughness, metallic, specular, spec_tint,
-    anisotropic, sheen, sheen_tint, clearcoat, clearcoat_gloss, subsurface) to Dr.Jit values
-    (Float, or mi.Spectrum / Color3f for base_color; missing ones take the plugin defaults)
-    and may hold ``fresnel`` ("schlick" or "dielectric"). Differentiable in every value; 0
-    when either direction is below the surface. ``wavelengths`` is needed in spectral variants.
-    """
-    lobes = disney_lobes(wi, wo, params, wavelengths)
-    return lobes["diffuse"] + lobes["sheen"] + lobes["specular"] + lobes["clearcoat"]
-
-
-def lobe_weights(params, cos_i, wavelengths=None):
-    """Estimated directional albedos (diffuse + sheen, specular, clearcoat, transmission) for
-    incidence cos_i: the mixture weights of importance sampling. Estimates, not exact: the
-    diffuse albedo is that of a Lambertian C_d, the microfacet ones are F(cos_i) and
-    1 - F_dielectric(cos_i). With spec_trans, cos_i < 0 (inside) has only the dielectric
-    reflection and transmission, weighed F and 1 - F."""
-    p = _with_defaults(params)
-    base = mi.Spectrum(p["base_color"])
-    lum = luminance(base, wavelengths)
-    diffuse = (1 - p["metallic"]) * (1 - p["spec_trans"]) * (lum + SHEEN_ALBEDO * p["sheen"])
-    c0 = c_spec0(base, tint(base, lum), p["specular"], p["spec_tint"], p["metallic"])
-    specular = dr.maximum(luminance(F_Schlick(c0, cos_i), wavelengths), MIN_SPECULAR_WEIGHT)
-    clearcoat = 0.25 * p["clearcoat"] * F_Schlick(CLEARCOAT_F0, cos_i)
-    if "spec_trans" not in params:
-        return diffuse, specular, clearcoat, 0.0
-    F = F_dielectric(cos_i, p["eta"])
-    transmission = ((1 - p["metallic"]) * p["spec_trans"] * (1 - F)
-                    * luminance(dr.sqrt(base), wavelengths))
-    inside = cos_i < 0
-    return (dr.select(inside, 0, diffuse), dr.select(inside, F, specular),
-            dr.select(inside, 0, clearcoat), dr.select(inside, 1 - F, transmission))
-
+# principled replaces eta = 1 (no interface: no refraction, h undefined) by this when the
+# BSDF transmits; disney does the same, so that the two stay interchangeable.
+ETA_ONE_TRANSMISSIVE = 1.001
 
 # ---------------------------------------------------------------------------------------
 # The plugin
@@ -319,29 +76,53 @@ def _texture(props, name):
     return texture
 
 
-# The one flag per component that ctx.is_enabled accepts (it takes no combined flags).
-_LOBE_TYPES = (mi.BSDFFlags.DiffuseReflection, mi.BSDFFlags.GlossyReflection,
-               mi.BSDFFlags.GlossyReflection, mi.BSDFFlags.GlossyTransmission)
+# The lobes in the order the math returns them, with the one flag per lobe that
+# ctx.is_enabled accepts (it takes no combined flags).
+LOBES = ("diffuse", "specular", "clearcoat", "transmission")
+_LOBE_TYPES = {"diffuse": mi.BSDFFlags.DiffuseReflection, "specular": mi.BSDFFlags.GlossyReflection,
+               "clearcoat": mi.BSDFFlags.GlossyReflection,
+               "transmission": mi.BSDFFlags.GlossyTransmission}
 
 
-def _can_be_positive(props, name):
-    """False only for a parameter that is absent or the constant 0."""
-    if name not in props:
-        return False
-    kind = props.type(name)
-    return kind not in (mi.Properties.Type.Float, mi.Properties.Type.Integer) or props.get(name) > 0
+def _can_be_positive(texture):
+    """False only for a constant 0 (principled's get_flag: a parameter absent or the float 0);
+    any spatially varying texture may be positive somewhere."""
+    return texture.is_spatially_varying() or float(dr.max(mi.Float(texture.mean()))[0]
+                                                   if dr.is_jit_v(mi.Float)
+                                                   else texture.mean()) > 0
+
+
+def principled_components(has_clearcoat, has_spec_trans, has_anisotropic, two_sided_specular):
+    """{lobe: (component index, flags)} in principled's order: diffuse (with the sheen), the
+    clearcoat when present, the transmission when present, the specular last.
+
+    principled flags its specular BackSide always; disney only when it transmits
+    (``two_sided_specular``), since without spec_trans both are zero below the surface."""
+    aniso = mi.BSDFFlags.Anisotropic if has_anisotropic else mi.BSDFFlags.Empty
+    layout = [("diffuse", mi.BSDFFlags.DiffuseReflection | mi.BSDFFlags.FrontSide)]
+    if has_clearcoat:
+        layout.append(("clearcoat", mi.BSDFFlags.GlossyReflection | mi.BSDFFlags.FrontSide))
+    if has_spec_trans:
+        # Not symmetric: the 1 / eta^2 of radiance transport.
+        layout.append(("transmission", mi.BSDFFlags.GlossyTransmission | mi.BSDFFlags.FrontSide
+                       | mi.BSDFFlags.BackSide | mi.BSDFFlags.NonSymmetric | aniso))
+    back = mi.BSDFFlags.BackSide if two_sided_specular else mi.BSDFFlags.Empty
+    layout.append(("specular", mi.BSDFFlags.GlossyReflection | mi.BSDFFlags.FrontSide | back | aniso))
+    return {lobe: (i, flags) for i, (lobe, flags) in enumerate(layout)}
 
 
 def _eta_texture(props):
-    """The ``eta`` parameter (a float > 1, exclusive with ``specular``) as a texture, or None."""
+    """The ``eta`` parameter (a float > 0, exclusive with ``specular``) as a texture, or None.
+    eta < 1 (light leaves a denser medium: the exterior is the denser one) is allowed, as in
+    principled; eta = 1 with spec_trans counts as ETA_ONE_TRANSMISSIVE."""
     if "eta" not in props:
         return None
     if "specular" in props:
         raise ShadelabError("disney: both eta and specular are given; give one of them "
                             "(specular = ((eta-1)/(eta+1))^2 / 0.08)")
     if props.type("eta") not in (mi.Properties.Type.Float, mi.Properties.Type.Integer) \
-            or props.get("eta") <= 1:
-        raise ShadelabError("disney: eta must be a float > 1 (the interior's IOR relative to "
+            or props.get("eta") <= 0:
+        raise ShadelabError("disney: eta must be a float > 0 (the interior's IOR relative to "
                             "the exterior); give e.g. eta = 1.5")
     return props.get_texture("eta")
 
@@ -366,9 +147,11 @@ class DisneyBSDF(mi.BSDF):
         </bsdf>
 
     Every parameter is a texture in [0, 1] (defaults those of ``principled``), checked at load
-    time; ``eta`` (a float > 1) may replace ``specular``. Components: 0 diffuse + sheen,
-    1 specular, 2 clearcoat, and 3 transmission when spec_trans is given and not 0 (only then
-    the BSDF transmits and is two-sided). Sampling is a one-sample mixture of
+    time; ``eta`` (a float > 0; below 1 when the exterior is the denser medium) may replace
+    ``specular``. Components, as principled's (:func:`principled_components`): diffuse + sheen,
+    the clearcoat when ``clearcoat`` is not the constant 0, the transmission when
+    ``spec_trans`` is not (only then the BSDF transmits and is two-sided), the specular; they
+    and the flags follow ``params.update()`` (``parameters_changed``). Sampling is a one-sample mixture of
     cosine-weighted hemisphere, GGX visible normals (Heitz 2018, reflected or refracted) and
     GTR1 normals, weighted by the lobes' estimated albedos (:func:`lobe_weights`);
     ``sample``, ``eval``, ``pdf`` and ``eval_pdf`` all use ``_eval_pdf``. Without spec_trans
@@ -387,53 +170,50 @@ class DisneyBSDF(mi.BSDF):
                          if not (name == "specular" and eta is not None)}
         if eta is not None:
             self.textures["eta"] = eta
-        self.has_spec_trans = _can_be_positive(props, "spec_trans")
-        if self.has_spec_trans:
-            self.textures["spec_trans"] = _texture(props, "spec_trans")
+        self.textures["spec_trans"] = _texture(props, "spec_trans")
+        self.parameters_changed([])
 
-        glossy = mi.BSDFFlags.GlossyReflection | mi.BSDFFlags.FrontSide
-        if "anisotropic" in props:
-            glossy = glossy | mi.BSDFFlags.Anisotropic
-        components = [mi.BSDFFlags.DiffuseReflection | mi.BSDFFlags.FrontSide,
-                      glossy, mi.BSDFFlags.GlossyReflection | mi.BSDFFlags.FrontSide]
-        if self.has_spec_trans:
-            # Seen from inside, the specular lobe reflects too; transmission is not symmetric
-            # (the 1 / eta^2 of radiance transport).
-            components[1] = glossy | mi.BSDFFlags.BackSide
-            transmission = (mi.BSDFFlags.GlossyTransmission | mi.BSDFFlags.FrontSide
-                            | mi.BSDFFlags.BackSide | mi.BSDFFlags.NonSymmetric)
-            if "anisotropic" in props:
-                transmission = transmission | mi.BSDFFlags.Anisotropic
-            components.append(transmission)
+    def parameters_changed(self, keys):
+        """Components and flags from the parameters' current values (as principled: a lobe
+        whose weight is the constant 0 is no component), also after ``params.update()``."""
+        self.has_spec_trans = _can_be_positive(self.textures["spec_trans"])
+        self.has_clearcoat = _can_be_positive(self.textures["clearcoat"])
+        self.components = principled_components(
+            self.has_clearcoat, self.has_spec_trans,
+            _can_be_positive(self.textures["anisotropic"]), self.has_spec_trans)
+        flags = [f for _, f in sorted(self.components.values(), key=lambda c: c[0])]
         # m_components is read back as a copy: assign the whole list.
-        self.m_components = components
-        self.m_flags = components[0]
-        for flags in components[1:]:
-            self.m_flags = self.m_flags | flags
+        self.m_components = flags
+        self.m_flags = flags[0]
+        for f in flags[1:]:
+            self.m_flags = self.m_flags | f
 
     # 1. Inputs and lobe selection -------------------------------------------------------
 
     def _inputs(self, si, active):
         p = {name: texture.eval_1(si, active) for name, texture in self.textures.items()
-             if name != "base_color"}
+             if name != "base_color" and (name != "spec_trans" or self.has_spec_trans)}
         if "eta" in p:
+            if self.has_spec_trans:
+                p["eta"] = dr.select(p["eta"] == 1, ETA_ONE_TRANSMISSIVE, p["eta"])
             p["specular"] = f0_from_eta(p["eta"]) / 0.08
         p["base_color"] = self.textures["base_color"].eval(si, active)
         p["fresnel"] = self.fresnel
         return _with_defaults(p)
 
     def _enabled(self, ctx):
-        return [ctx.is_enabled(flag, i) for i, flag in enumerate(_LOBE_TYPES)
-                if i < len(self.m_components)]
+        """For each of LOBES: whether the BSDF has it and ctx enables its component."""
+        return [lobe in self.components
+                and ctx.is_enabled(_LOBE_TYPES[lobe], self.components[lobe][0]) for lobe in LOBES]
 
     def _probabilities(self, ctx, p, si):
         """Selection probabilities of the four lobes (diffuse, specular, clearcoat,
         transmission), zero for a component ctx disables or the BSDF lacks."""
         cos_i = si.wi.z if self.has_spec_trans else dr.maximum(si.wi.z, 0)
         weights = lobe_weights(p, cos_i, si.wavelengths)
-        weights = [w * float(on) for w, on in zip(weights, self._enabled(ctx) + [False])]
+        weights = [w * float(on) for w, on in zip(weights, self._enabled(ctx))]
         total = weights[0] + weights[1] + weights[2] + weights[3]
-        return [w / dr.maximum(total, 1e-20) for w in weights]
+        return [w / dr.maximum(total, PROB_FLOOR) for w in weights]
 
     # 2. The one helper behind eval, pdf, eval_pdf and sample -----------------------------
 
@@ -450,7 +230,7 @@ class DisneyBSDF(mi.BSDF):
 
         prob_d, prob_s, prob_cc, prob_t = self._probabilities(ctx, p, si)
         ax, ay = alpha_xy(p["roughness"], p["anisotropic"])
-        h = half_vector(wi, wo)
+        h = half_vector_up(wi, wo)
         jacobian = reflection_jacobian(wo, h)
         pdf = (prob_d * mi.warp.square_to_cosine_hemisphere_pdf(wo)
                + prob_s * pdf_vndf_GGX(wi, h, ax, ay) * jacobian
@@ -480,6 +260,7 @@ class DisneyBSDF(mi.BSDF):
     # 3. Mitsuba's interface -------------------------------------------------------------
 
     def sample(self, ctx, si, sample1, sample2, active=True):
+        sample2 = as_point2(sample2)
         p = self._inputs(si, active)
         prob_d, _, prob_cc, prob_t = self._probabilities(ctx, p, si)
         pick_d = sample1 < prob_d
@@ -490,10 +271,12 @@ class DisneyBSDF(mi.BSDF):
         wi_up = dr.mulsign(si.wi, si.wi.z)
         h = dr.select(pick_cc, sample_GTR1(alpha_clearcoat(p["clearcoat_gloss"]), sample2),
                       sample_vndf_GGX(wi_up, ax, ay, sample2))
-        wo = dr.select(pick_d, mi.warp.square_to_cosine_hemisphere(sample2), reflect(si.wi, h))
+        wo = dr.select(pick_d, mi.warp.square_to_cosine_hemisphere(sample2), reflect_about(si.wi, h))
         bs = dr.zeros(mi.BSDFSample3f)
         bs.eta = 1.0
-        component = dr.select(pick_d, mi.UInt32(0), dr.select(pick_cc, mi.UInt32(2), mi.UInt32(1)))
+        index = {lobe: mi.UInt32(c[0]) for lobe, c in self.components.items()}
+        component = dr.select(pick_d, index["diffuse"],
+                              dr.select(pick_cc, index.get("clearcoat", 0), index["specular"]))
         sampled_type = dr.select(pick_d, mi.UInt32(+mi.BSDFFlags.DiffuseReflection),
                                  mi.UInt32(+mi.BSDFFlags.GlossyReflection))
         if self.has_spec_trans:
@@ -501,7 +284,7 @@ class DisneyBSDF(mi.BSDF):
             F, cos_theta_t, eta_it, eta_ti = mi.fresnel(dr.dot(si.wi, h), p["eta"])
             wo = dr.select(pick_t, mi.refract(si.wi, h, cos_theta_t, eta_ti), wo)
             bs.eta = dr.select(pick_t, eta_it, 1.0)
-            component = dr.select(pick_t, mi.UInt32(3), component)
+            component = dr.select(pick_t, index["transmission"], component)
             sampled_type = dr.select(pick_t, mi.UInt32(+mi.BSDFFlags.GlossyTransmission),
                                      sampled_type)
             # A reflection must stay on wi's side, a refraction cross (none at total
@@ -515,16 +298,16 @@ class DisneyBSDF(mi.BSDF):
         bs.pdf = pdf
         bs.sampled_component = component
         bs.sampled_type = sampled_type
-        return bs, dr.select(active, value / dr.maximum(pdf, 1e-20), 0)
+        return bs, dr.select(active, value / dr.maximum(pdf, PROB_FLOOR), 0)
 
     def eval(self, ctx, si, wo, active=True):
-        return self._eval_pdf(ctx, si, wo, self._inputs(si, active), active)[0]
+        return self.eval_pdf(ctx, si, wo, active)[0]
 
     def pdf(self, ctx, si, wo, active=True):
-        return self._eval_pdf(ctx, si, wo, self._inputs(si, active), active)[1]
+        return self.eval_pdf(ctx, si, wo, active)[1]
 
     def eval_pdf(self, ctx, si, wo, active=True):
-        return self._eval_pdf(ctx, si, wo, self._inputs(si, active), active)
+        return self._eval_pdf(ctx, si, as_vector(wo), self._inputs(si, active), active)
 
     def eval_diffuse_reflectance(self, si, active=True):
         p = self._inputs(si, active)

@@ -26,35 +26,19 @@ around a; the plugins mix such lobes with cosine-weighted diffuse sampling.
 import drjit as dr
 import mitsuba as mi
 
-# Keeps normalisations and divisions finite for zero-length vectors and grazing cosines.
-EPS = 1e-12
-# Smallest base handed to pow: log2(1e-30) is finite, so are pow's value and gradients.
-TINY_BASE = 1e-30
-# Largest value of one lobe's estimated albedo used for mixture weights: a Lafortune lobe
-# with |C wi| > 1 grows like |C wi|^p and would otherwise overflow the weights.
-MAX_ALBEDO_ESTIMATE = 1e6
+# The tolerances (one table, with their reasons) and the shared geometry live in numerics;
+# they are re-exported here for the plugins built on this module.
+from shadelab.plugins.bsdfs.numerics import (  # noqa: F401
+    EPS, MAX_ALBEDO_ESTIMATE, TINY_BASE, half_vector_or_zero, log1m, one_minus_cos_theta,
+    one_minus_dot, pow_one_minus, reflect_about, safe_normalize)
 
 
 # ---------------------------------------------------------------------------- geometry
 
-def safe_normalize(v):
-    """v / |v|, or the zero vector when |v| = 0 (instead of NaN)."""
-    return v * dr.rsqrt(dr.maximum(dr.squared_norm(v), EPS))
-
-
 def reflect(w):
-    """Mirror direction of w about the local normal +z: r = 2 (n.w) n - w."""
+    """Mirror direction of w about the local normal +z: r = 2 (n.w) n - w (exact in float32).
+    ``reflect_about(w, h)`` mirrors about any unit vector h."""
     return mi.Vector3f(-w.x, -w.y, w.z)
-
-
-def reflect_about(w, h):
-    """Mirror direction of w about the unit vector h: 2 (w.h) h - w."""
-    return 2.0 * dr.dot(w, h) * h - w
-
-
-def half_vector(wi, wo):
-    """h = (wi + wo) / |wi + wo|; the zero vector when wo = -wi (guarded normalisation)."""
-    return safe_normalize(wi + wo)
 
 
 def front_facing(wi, wo):
@@ -67,10 +51,21 @@ def front_facing(wi, wo):
 def cos_power(c, p):
     """max(0, c)^p, defined as 0 for c <= 0 (also when p = 0, where pow(0, 0) is NaN).
 
+    For densities and estimates. The BRDF lobes below use cos_power_near_one: at c = cos(1e-5)
+    the cosine itself rounds to 1 in float32, and c's rounding (6e-8) costs p 6e-8 of the
+    value (6e-4 at p = 1e4).
+
     The base is clamped to TINY_BASE before pow, so value, d/dc and d/dp stay finite;
     the clamped branch is discarded by the select.
     """
     return dr.select(c > 0, dr.power(dr.maximum(c, TINY_BASE), p), 0.0)
+
+
+def cos_power_near_one(x, p):
+    """(1 - x)^p for 1 - x > 0, else 0: the cosine power given x = 1 - cos (computed without
+    cancellation by the caller), as exp(p log(1 - x)). Finite value and gradients at p = 0
+    and p = 1e4, at the peak (x = 0) and at the horizon (x = 1)."""
+    return dr.select(x < 1, pow_one_minus(x, p), 0.0)
 
 
 def phong_norm(p):
@@ -93,13 +88,15 @@ BLINN_PHONG_OVERSHOOT = 1.076
 
 
 def phong_lobe(wi, wo, p):
-    """max(0, r.wo)^p with r the mirror direction of wi."""
-    return cos_power(dr.dot(reflect(wi), wo), p)
+    """max(0, r.wo)^p with r the mirror direction of wi; 1 - r.wo as |r - wo|^2 / 2."""
+    return cos_power_near_one(one_minus_dot(reflect(wi), wo), p)
 
 
 def blinn_phong_lobe(wi, wo, q):
-    """max(0, n.h)^q with h the half vector of wi and wo."""
-    return cos_power(half_vector(wi, wo).z, q)
+    """max(0, n.h)^q with h the half vector of wi and wo; 1 - n.h from the components of
+    wi + wo (no normalisation, no cancellation); 0 when wo = -wi."""
+    m = wi + wo
+    return dr.select(m.z > 0, cos_power_near_one(one_minus_cos_theta(m), q), 0.0)
 
 
 def lafortune_lobe(wi, wo, cx, cy, cz, p):
@@ -109,8 +106,20 @@ def lafortune_lobe(wi, wo, cx, cy, cz, p):
     is the Phong lobe; diag(-a, -a, b) with a > b moves the peak off-specular towards the
     horizon (Lafortune et al. 1997, Cz < -Cx = -Cy; a < b moves it towards the normal);
     cx, cy, cz > 0 reflect back towards the viewer (retro-reflection).
+
+    With v = C wi and unit wi, wo: 1 - wo.v = |v - wo|^2 / 2 - sum_k (c_k^2 - 1) wi_k^2 / 2,
+    both terms free of cancellation (c_k^2 - 1 as (c_k - 1)(c_k + 1); exactly 0 for the
+    mirror lobe), so the lobe keeps its digits next to its peak at p = 1e4.
     """
-    return cos_power(cx * wi.x * wo.x + cy * wi.y * wo.y + cz * wi.z * wo.z, p)
+    x = 0.5 * (dr.square(cx * wi.x - wo.x) + dr.square(cy * wi.y - wo.y)
+               + dr.square(cz * wi.z - wo.z)) \
+        - 0.5 * (_square_minus_one(cx) * dr.square(wi.x) + _square_minus_one(cy) * dr.square(wi.y)
+                 + _square_minus_one(cz) * dr.square(wi.z))
+    return cos_power_near_one(x, p)
+
+
+def _square_minus_one(c):
+    return (c - 1.0) * (c + 1.0)
 
 
 def lafortune_lobe_matrix(wi, wo, M, p):
@@ -120,8 +129,16 @@ def lafortune_lobe_matrix(wi, wo, M, p):
     dotted with wo (the light direction l), so the lobe peaks at wo along M wi, which is
     where the plugin samples it. Reciprocal only when M is symmetric; for diagonal M
     this is lafortune_lobe.
+
+    Written (|v| / |wi|)^p (v_hat . wo)^p with v = M wi: the first factor from the ratio of
+    squared lengths (exactly 1 for an orthogonal M such as the mirror), the second from
+    |v_hat - wo|^2 / 2, so neither rounds to 1 next to the peak.
     """
-    return cos_power(dr.dot(wo, M @ wi), p)
+    v = M @ wi
+    length2 = dr.squared_norm(v)
+    x = one_minus_dot(safe_normalize(v), wo)
+    log_scale = 0.5 * dr.log(dr.maximum(length2, TINY_BASE) / dr.maximum(dr.squared_norm(wi), EPS))
+    return dr.select((x < 1) & (length2 > 0), dr.exp(p * (log_scale + log1m(dr.minimum(x, 1)))), 0.0)
 
 
 MODES = ("physical", "classic")

@@ -10,66 +10,75 @@ the tangent is +x, so ``alpha_x`` is the roughness along the tangent). Inputs ar
 arrays; nothing here needs a Mitsuba object, so the functions serve the plugins, the fitter
 and tests alike. Conventions: a direction below the surface gets D = 0 and G = 0; every
 division and ``pow`` is guarded, so hard cases (grazing angles, alpha -> 0) stay finite
-with finite gradients.
+with finite gradients; every term is written without catastrophic cancellation in float32
+(sin^2 from h_x^2 + h_y^2, differences of nearly equal numbers rewritten as quotients), checked
+against float64 transcriptions in tests/test_precision.py. The half vector (``half_vector_up``)
+and the mirror direction (``reflect_about``) live in ``numerics``, shared with the Phong family.
 """
 import drjit as dr
 import mitsuba as mi
 
-# Smallest cosine used in a denominator: keeps grazing configurations finite.
-COS_EPS = 1e-12
-
-
-def _safe_div(a, b):
-    return a / dr.maximum(b, 1e-30)
+from shadelab.plugins.bsdfs.numerics import (
+    COS_EPS, GTR1_MAX_A2, GTR1_MIN_A2, GTR1_SERIES_BELOW, MIN_NORMAL_Z, expm1, safe_div,
+    sin2_theta)
 
 
 # ---------------------------------------------------------------------------------------
 # Normal distribution functions D(h), normalised so that  int D(h) (n.h) dh = 1
 # ---------------------------------------------------------------------------------------
+# Each takes the microfacet normal h itself, not cos(theta_h): near the peak sin^2(theta_h)
+# must come from h_x^2 + h_y^2. As 1 - cos^2 it is lost in float32 (cos_theta_h rounds to a
+# multiple of 6e-8, next to alpha^2 = 1e-6 at alpha = 0.001: 27 % error in D_GTR1).
 
-def _one_plus_a2_minus_1_cos2(a2, cos_theta_h):
-    """1 + (alpha^2 - 1) cos^2, written alpha^2 cos^2 + sin^2: in float32 the first form
-    rounds to 0 at the normal when alpha^2 < 6e-8 (Filament's D_GGX does the same)."""
-    c2 = dr.square(cos_theta_h)
-    return a2 * c2 + dr.maximum(1 - c2, 0)
+def _one_plus_a2_minus_1_cos2(a2, h):
+    """1 + (alpha^2 - 1) cos^2(theta_h), written alpha^2 cos^2 + sin^2 with sin^2 from h's
+    components: the first form cancels near the normal (Filament's D_GGX avoids it likewise)."""
+    return a2 * dr.square(h.z) + sin2_theta(h)
 
 
-def D_GGX(alpha, cos_theta_h):
+def D_GGX(alpha, h):
     """GGX / Trowbridge-Reitz (= GTR2), isotropic (Walter et al. 2007, eq. 33):
     D = alpha^2 / (pi ((alpha^2 - 1) cos^2 + 1)^2)."""
     a2 = dr.square(alpha)
-    t = _one_plus_a2_minus_1_cos2(a2, cos_theta_h)
-    return dr.select(cos_theta_h > 0, _safe_div(a2, dr.pi * dr.square(t)), 0)
+    t = _one_plus_a2_minus_1_cos2(a2, h)
+    return dr.select(h.z > 0, safe_div(a2, dr.pi * dr.square(t)), 0)
 
 
 def D_GGX_aniso(alpha_x, alpha_y, h):
     """Anisotropic GGX (Burley 2012, eq. 13; Heitz 2014, eq. 85):
     D = 1 / (pi ax ay (hx^2/ax^2 + hy^2/ay^2 + hz^2)^2)."""
     t = dr.square(h.x / alpha_x) + dr.square(h.y / alpha_y) + dr.square(h.z)
-    return dr.select(h.z > 0, _safe_div(1, dr.pi * alpha_x * alpha_y * dr.square(t)), 0)
+    return dr.select(h.z > 0, safe_div(1, dr.pi * alpha_x * alpha_y * dr.square(t)), 0)
 
 
-def D_GTR1(alpha, cos_theta_h):
+def gtr1_ratio(alpha):
+    """(alpha^2 - 1) / ln(alpha^2), GTR1's normalisation, in [0, 1]: 1 at alpha = 1.
+
+    ln(alpha^2) is 2 ln(alpha) (no rounding of alpha^2 inside the log); near alpha = 1,
+    where both sides lose their digits, the Taylor series 1 + x/2 - x^2/12 (x = alpha^2 - 1)."""
+    alpha = dr.minimum(alpha, 1)
+    x = (alpha - 1) * (alpha + 1)   # alpha^2 - 1 without cancellation
+    series = dr.abs(x) < GTR1_SERIES_BELOW
+    log_a2 = 2 * dr.log(dr.select(series, 0.5, dr.maximum(alpha, 1e-19)))
+    return dr.select(series, 1 + x * (0.5 - x / 12), x / log_a2)
+
+
+def D_GTR1(alpha, h):
     """Generalized Trowbridge-Reitz with gamma = 1 (Burley 2012, eq. 4), the clearcoat lobe:
-    D = (alpha^2 - 1) / (pi ln(alpha^2) (1 + (alpha^2 - 1) cos^2)).
-
-    (alpha^2 - 1) / ln(alpha^2) -> 1 as alpha -> 1: that limit (D = 1/pi) is used for
-    alpha^2 > 0.9999, where the quotient would lose all its digits."""
+    D = (alpha^2 - 1) / (pi ln(alpha^2) (1 + (alpha^2 - 1) cos^2))."""
     a2 = dr.minimum(dr.square(alpha), 1)
-    near_one = a2 > 0.9999
-    ratio = dr.select(near_one, 1, (a2 - 1) / dr.log(dr.select(near_one, 0.5, a2)))
-    t = _one_plus_a2_minus_1_cos2(a2, cos_theta_h)
-    return dr.select(cos_theta_h > 0, _safe_div(ratio, dr.pi * t), 0)
+    t = _one_plus_a2_minus_1_cos2(a2, h)
+    return dr.select(h.z > 0, safe_div(gtr1_ratio(alpha), dr.pi * t), 0)
 
 
-def D_Beckmann(alpha, cos_theta_h):
+def D_Beckmann(alpha, h):
     """Beckmann (Walter et al. 2007, eq. 25):
-    D = exp(-tan^2 / alpha^2) / (pi alpha^2 cos^4)."""
+    D = exp(-tan^2 / alpha^2) / (pi alpha^2 cos^4),  tan^2 = (h_x^2 + h_y^2) / h_z^2."""
     # In the log domain: the quotient of two underflowing terms near grazing stays finite.
-    c2 = dr.maximum(dr.square(cos_theta_h), 1e-20)
+    c2 = dr.maximum(dr.square(h.z), 1e-20)
     a2 = dr.maximum(dr.square(alpha), 1e-20)
-    log_d = -(1 - c2) / (c2 * a2) - dr.log(dr.pi * a2) - 2 * dr.log(c2)
-    return dr.select(cos_theta_h > 0, dr.exp(log_d), 0)
+    log_d = -sin2_theta(h) / (c2 * a2) - dr.log(dr.pi * a2) - 2 * dr.log(c2)
+    return dr.select(h.z > 0, dr.exp(log_d), 0)
 
 
 # ---------------------------------------------------------------------------------------
@@ -79,12 +88,15 @@ def D_Beckmann(alpha, cos_theta_h):
 def _tan2_alpha(alpha_x, alpha_y, v):
     """alpha^2 tan^2(theta_v) for the anisotropic roughness projected onto v's azimuth."""
     xy = dr.square(alpha_x * v.x) + dr.square(alpha_y * v.y)
-    return _safe_div(xy, dr.maximum(dr.square(v.z), COS_EPS * COS_EPS))
+    return safe_div(xy, dr.maximum(dr.square(v.z), COS_EPS * COS_EPS))
 
 
 def Lambda_GGX(alpha_x, alpha_y, v):
-    """Smith's Lambda for GGX (Heitz 2014, eq. 86): (-1 + sqrt(1 + alpha^2 tan^2)) / 2."""
-    return 0.5 * (dr.sqrt(1 + _tan2_alpha(alpha_x, alpha_y, v)) - 1)
+    """Smith's Lambda for GGX (Heitz 2014, eq. 86): (-1 + sqrt(1 + alpha^2 tan^2)) / 2,
+    written alpha^2 tan^2 / (2 (1 + sqrt(1 + alpha^2 tan^2))): the difference would cancel
+    for small alpha^2 tan^2 (Lambda ~ alpha^2 tan^2 / 4 near the normal)."""
+    t = _tan2_alpha(alpha_x, alpha_y, v)
+    return 0.5 * t / (1 + dr.sqrt(1 + t))
 
 
 def _visible_side(v, h, two_sided=False):
@@ -119,7 +131,8 @@ def G_Smith_correlated(alpha_x, alpha_y, wi, wo, h):
 # ---------------------------------------------------------------------------------------
 
 def schlick_weight(cos_theta):
-    """(1 - cos)^5, the Schlick interpolation weight, with cos clamped to [0, 1]."""
+    """(1 - cos)^5, the Schlick interpolation weight, with cos clamped to [0, 1]. 1 - cos is
+    exact for cos >= 0.5 (Sterbenz), so the weight is as precise as the cosine given."""
     m = dr.clip(1 - cos_theta, 0, 1)
     return dr.square(dr.square(m)) * m
 
@@ -131,34 +144,42 @@ def F_Schlick(f0, cos_theta):
 
 
 def F_dielectric(cos_theta_i, eta):
-    """Exact unpolarised Fresnel reflectance of a dielectric interface with relative IOR eta
-    (Mitsuba's ``fresnel``, which also handles total internal reflection and eta = 1)."""
-    return mi.fresnel(cos_theta_i, eta)[0]
+    """Exact unpolarised Fresnel reflectance of a dielectric interface, relative IOR eta =
+    eta_t / eta_i for cos_theta_i >= 0 and 1 / eta from the other side (Mitsuba's ``fresnel``
+    convention; Walter et al. 2007, eq. 22): F = (r_s^2 + r_p^2) / 2 with
+
+        r_s = (c_i - eta c_t) / (c_i + eta c_t) = (1 - eta^2) / (c_i + eta c_t)^2
+        r_p = (c_t - eta c_i) / (c_t + eta c_i) = (1 - eta^2) (1 - sin_i^2 (1 + eta^2) / eta^2)
+                                                  / (c_t + eta c_i)^2
+
+    The second forms (from c_t^2 = 1 - sin_i^2 / eta^2) do not cancel where c_i ~ eta c_t
+    (eta near 1, e.g. principled's 1.001); mi.fresnel's first forms lose 1e-4 there. sin_i^2
+    is the fused 1 - c_i^2. Total internal reflection gives 1, eta = 1 gives 0."""
+    eta = dr.select(cos_theta_i >= 0, eta, dr.rcp(eta))
+    c_i = dr.abs(cos_theta_i)
+    s2_i = dr.fma(-c_i, c_i, 1)
+    inv_eta2 = dr.rcp(dr.square(eta))
+    c_t2 = 1 - s2_i * inv_eta2
+    c_t = dr.sqrt(dr.maximum(c_t2, 0))
+    one_minus_eta2 = (1 - eta) * (1 + eta)
+    r_s = safe_div(one_minus_eta2, dr.square(c_i + eta * c_t))
+    r_p = safe_div(one_minus_eta2 * (1 - s2_i * (1 + dr.square(eta)) * inv_eta2),
+                   dr.square(c_t + eta * c_i))
+    return dr.select(c_t2 < 0, 1, 0.5 * (dr.square(r_s) + dr.square(r_p)))
 
 
 def f0_from_eta(eta):
     """Reflectance at normal incidence: ((eta - 1) / (eta + 1))^2."""
-    return dr.square(_safe_div(eta - 1, eta + 1))
+    return dr.square(safe_div(eta - 1, eta + 1))
 
 
 # ---------------------------------------------------------------------------------------
 # Geometry and sampling
 # ---------------------------------------------------------------------------------------
 
-def half_vector(wi, wo):
-    """h = normalize(wi + wo), turned into the upper hemisphere."""
-    h = dr.normalize(wi + wo)
-    return dr.mulsign(h, h.z)
-
-
-def reflect(wi, h):
-    """Mirror wi about the microfacet normal h: 2 (wi.h) h - wi."""
-    return 2 * dr.dot(wi, h) * h - wi
-
-
 def reflection_jacobian(wo, h):
     """dh/dwo for reflection, 1 / (4 |wo.h|) (Walter et al. 2007, eq. 14), guarded."""
-    return _safe_div(1, 4 * dr.abs(dr.dot(wo, h)))
+    return safe_div(1, 4 * dr.abs(dr.dot(wo, h)))
 
 
 def refraction_half_vector(wi, wo, eta):
@@ -171,7 +192,7 @@ def refraction_half_vector(wi, wo, eta):
 def refraction_jacobian(wi, wo, h, eta):
     """dh/dwo for refraction, eta^2 |wo.h| / (wi.h + eta wo.h)^2 (Walter et al. 2007, eq. 17),
     guarded."""
-    return _safe_div(dr.square(eta) * dr.abs(dr.dot(wo, h)),
+    return safe_div(dr.square(eta) * dr.abs(dr.dot(wo, h)),
                      dr.square(dr.dot(wi, h) + eta * dr.dot(wo, h)))
 
 
@@ -179,7 +200,7 @@ def f_transmission(T, D, G, wi, wo, h, eta):
     """The rough dielectric BTDF (Walter et al. 2007, eq. 21), without the cosine factor:
     |wi.h| |wo.h| / (|n.wi| |n.wo|)  eta^2 T D G / (wi.h + eta wo.h)^2, T = 1 - F.
     Its dh/dwo part is refraction_jacobian, so the two cannot disagree."""
-    return _safe_div(dr.abs(dr.dot(wi, h)) * T * D * G * refraction_jacobian(wi, wo, h, eta),
+    return safe_div(dr.abs(dr.dot(wi, h)) * T * D * G * refraction_jacobian(wi, wo, h, eta),
                      dr.abs(wi.z * wo.z))
 
 
@@ -203,25 +224,28 @@ def sample_vndf_GGX(wi, alpha_x, alpha_y, u):
     p2 = dr.lerp(dr.safe_sqrt(1 - dr.square(p1)), r * sin_phi, s)
     # 4. Reproject onto the hemisphere and back to the ellipsoid configuration.
     nh = p1 * t1 + p2 * t2 + dr.safe_sqrt(1 - dr.square(p1) - dr.square(p2)) * vh
-    return dr.normalize(mi.Vector3f(alpha_x * nh.x, alpha_y * nh.y, dr.maximum(nh.z, 1e-7)))
+    return dr.normalize(mi.Vector3f(alpha_x * nh.x, alpha_y * nh.y, dr.maximum(nh.z, MIN_NORMAL_Z)))
 
 
 def pdf_vndf_GGX(wi, h, alpha_x, alpha_y):
     """Density of visible normals: D_wi(h) = G1(wi, h) max(0, wi.h) D(h) / (n.wi)."""
-    return _safe_div(G1_Smith_GGX(alpha_x, alpha_y, wi, h) * dr.maximum(dr.dot(wi, h), 0)
+    return safe_div(G1_Smith_GGX(alpha_x, alpha_y, wi, h) * dr.maximum(dr.dot(wi, h), 0)
                      * D_GGX_aniso(alpha_x, alpha_y, h), wi.z)
 
 
 def sample_GTR1(alpha, u):
     """Sample h with density D_GTR1(h) (n.h) (Burley 2012, appendix B.2, eq. 2):
-    cos^2 theta_h = (1 - alpha^2^(1 - u)) / (1 - alpha^2), phi = 2 pi u'."""
-    a2 = dr.clip(dr.square(alpha), 1e-12, 0.9999)
-    cos2 = (1 - dr.power(a2, 1 - u.x)) / (1 - a2)
-    sin_theta = dr.safe_sqrt(1 - cos2)
+    cos^2 theta_h = (1 - alpha^2^(1 - u)) / (1 - alpha^2), phi = 2 pi u'.
+
+    sin^2 = 1 - cos^2 is formed directly, alpha^2 (alpha^2^(-u) - 1) / (1 - alpha^2) with
+    expm1: as 1 - cos^2 it would round to a few values near the peak at high gloss."""
+    a2 = dr.clip(dr.square(alpha), GTR1_MIN_A2, GTR1_MAX_A2)
+    sin2 = dr.clip(a2 * expm1(-u.x * dr.log(a2)) / (1 - a2), 0, 1)
+    sin_theta = dr.sqrt(sin2)
     sin_phi, cos_phi = dr.sincos(dr.two_pi * u.y)
-    return mi.Vector3f(sin_theta * cos_phi, sin_theta * sin_phi, dr.safe_sqrt(cos2))
+    return mi.Vector3f(sin_theta * cos_phi, sin_theta * sin_phi, dr.sqrt(1 - sin2))
 
 
 def pdf_GTR1(alpha, h):
     """Density of sample_GTR1 over microfacet normals: D_GTR1(h) (n.h)."""
-    return D_GTR1(alpha, h.z) * dr.maximum(h.z, 0)
+    return D_GTR1(alpha, h) * dr.maximum(h.z, 0)
