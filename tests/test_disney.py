@@ -80,44 +80,6 @@ def test_metal_with_zero_specular_is_not_black():
     np.testing.assert_allclose(ours, ref, rtol=1e-3, atol=1e-6)
 
 
-def _disney_brdf_numpy(p, wi, wo):
-    """Independent float64 transcription of disney.brdf (wdas/brdf), with Mitsuba's luminance."""
-    def schlick(u):
-        return np.clip(1 - u, 0, 1) ** 5
-
-    def mix(a, b, t):
-        return a * (1 - t) + b * t
-
-    nl, nv = wo[:, 2:3], wi[:, 2:3]
-    h = (wi + wo) / np.linalg.norm(wi + wo, axis=1, keepdims=True)
-    ldoth = np.sum(wo * h, axis=1, keepdims=True)
-    cd = np.asarray(p["base_color"])
-    lum = cd @ [0.212671, 0.715160, 0.072169]
-    ctint = cd / lum if lum > 0 else np.ones(3)
-    cspec0 = mix(p["specular"] * 0.08 * mix(1, ctint, p["spec_tint"]), cd, p["metallic"])
-    fl, fv, fh = schlick(nl), schlick(nv), schlick(ldoth)
-    fd90 = 0.5 + 2 * ldoth ** 2 * p["roughness"]
-    fd = mix(1, fd90, fl) * mix(1, fd90, fv)
-    fss90 = ldoth ** 2 * p["roughness"]
-    ss = 1.25 * (mix(1, fss90, fl) * mix(1, fss90, fv) * (1 / (nl + nv) - 0.5) + 0.5)
-    aspect = np.sqrt(1 - 0.9 * p["anisotropic"])
-    ax = max(0.001, p["roughness"] ** 2 / aspect)
-    ay = max(0.001, p["roughness"] ** 2 * aspect)
-    ds = 1 / (np.pi * ax * ay * ((h[:, :1] / ax) ** 2 + (h[:, 1:2] / ay) ** 2 + h[:, 2:] ** 2) ** 2)
-
-    def g_aniso(v):
-        return 1 / (v[:, 2:] + np.sqrt((v[:, :1] * ax) ** 2 + (v[:, 1:2] * ay) ** 2 + v[:, 2:] ** 2))
-
-    gs = g_aniso(wo) * g_aniso(wi)
-    a = 0.1 * (1 - p["clearcoat_gloss"]) + 0.001 * p["clearcoat_gloss"]
-    dr_ = (a * a - 1) / (np.pi * np.log(a * a) * (1 + (a * a - 1) * h[:, 2:] ** 2))
-    gr = 1 / ((nl + np.sqrt(0.0625 + nl ** 2 - 0.0625 * nl ** 2))
-              * (nv + np.sqrt(0.0625 + nv ** 2 - 0.0625 * nv ** 2)))
-    sheen = fh * p["sheen"] * mix(1, ctint, p["sheen_tint"])
-    return (((1 / np.pi) * mix(fd, ss, p["subsurface"]) * cd + sheen) * (1 - p["metallic"])
-            + gs * mix(cspec0, 1, fh) * ds + 0.25 * p["clearcoat"] * gr * mix(0.04, 1, fh) * dr_)
-
-
 def test_schlick_mode_is_burleys_disney_brdf():
     """The default mode reproduces disney.brdf (float64 reference) for random parameters."""
     rng = np.random.default_rng(3)
@@ -126,7 +88,7 @@ def test_schlick_mode_is_burleys_disney_brdf():
         p = random_params(rng)
         p["clearcoat_gloss"] = min(p["clearcoat_gloss"], 0.9)   # away from the float32 limit
         ours = eval_pairs(disney(**p), wi, wo)[0] / wo[:, 2:3]
-        ref = _disney_brdf_numpy(p, wi, wo)
+        ref = sum(dc.disney_brdf_f64(p, wi, wo).values())
         keep = ref > dc.TINY
         assert np.max(np.abs(ours - ref)[keep] / ref[keep]) < 1e-3, p
 

@@ -21,6 +21,7 @@ import mitsuba as mi
 
 from shadelab.errors import ShadelabError
 from . import lobes
+from .numerics import as_point2, as_vector
 
 
 class SamplingLobe(NamedTuple):
@@ -150,6 +151,7 @@ class LobeBSDF(mi.BSDF):
 
     # -- Mitsuba's interface ----------------------------------------------------------
     def sample(self, ctx, si, sample1, sample2, active=True):
+        sample2 = as_point2(sample2)   # a list, as the C++ plugins accept
         params, wi, weights, sampling = self._setup(ctx, si, active)
 
         # 1. Pick a term with sample1 (cdf over the weights), draw wo from it with sample2.
@@ -184,7 +186,8 @@ class LobeBSDF(mi.BSDF):
 
     def eval_pdf(self, ctx, si, wo, active=True):
         params, wi, weights, sampling = self._setup(ctx, si, active)
-        return self._eval_pdf(ctx, params, wi, lobes.safe_normalize(wo), weights, sampling, active)
+        wo = lobes.safe_normalize(as_vector(wo))   # a list, as the C++ plugins accept
+        return self._eval_pdf(ctx, params, wi, wo, weights, sampling, active)
 
     def eval_diffuse_reflectance(self, si, active=True):
         return self._diffuse_albedo(self._params(si, active))

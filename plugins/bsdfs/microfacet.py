@@ -154,14 +154,22 @@ def F_dielectric(cos_theta_i, eta):
 
     The second forms (from c_t^2 = 1 - sin_i^2 / eta^2) do not cancel where c_i ~ eta c_t
     (eta near 1, e.g. principled's 1.001); mi.fresnel's first forms lose 1e-4 there. sin_i^2
-    is the fused 1 - c_i^2. Total internal reflection gives 1, eta = 1 gives 0."""
-    eta = dr.select(cos_theta_i >= 0, eta, dr.rcp(eta))
+    is the fused 1 - c_i^2. Total internal reflection gives 1, eta = 1 gives 0. Near the
+    critical angle (eta < 1) F has a square-root singularity: there no float32 form is exact."""
+    outside = cos_theta_i >= 0
+    # 1 - eta^2 and 1 / eta^2 of the side's eta, from the given eta: from inside, 1 - 1/eta^2
+    # is (eta^2 - 1) / eta^2 (with a rounded 1/eta it would lose 1e-4 near the critical angle).
+    eta2_minus_1 = (eta - 1) * (eta + 1)
+    inv_eta2 = dr.rcp(dr.square(eta))
+    one_minus_eta2 = dr.select(outside, -eta2_minus_1, eta2_minus_1 * inv_eta2)
+    inv_eta2 = dr.select(outside, inv_eta2, dr.square(eta))
+    eta = dr.select(outside, eta, dr.rcp(eta))
     c_i = dr.abs(cos_theta_i)
     s2_i = dr.fma(-c_i, c_i, 1)
-    inv_eta2 = dr.rcp(dr.square(eta))
-    c_t2 = 1 - s2_i * inv_eta2
+    # c_t^2 = 1 - sin_i^2 / eta^2 = (c_i^2 - (1 - eta^2)) / eta^2: two positive terms for
+    # eta > 1 (the first form cancels at grazing incidence when eta is near 1).
+    c_t2 = (dr.square(c_i) - one_minus_eta2) * inv_eta2
     c_t = dr.sqrt(dr.maximum(c_t2, 0))
-    one_minus_eta2 = (1 - eta) * (1 + eta)
     r_s = safe_div(one_minus_eta2, dr.square(c_i + eta * c_t))
     r_p = safe_div(one_minus_eta2 * (1 - s2_i * (1 + dr.square(eta)) * inv_eta2),
                    dr.square(c_t + eta * c_i))

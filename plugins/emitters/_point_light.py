@@ -207,7 +207,8 @@ class PointLight(mi.Emitter):
         return mi.Spectrum(0.0)
 
     def sample_ray(self, time, wavelength_sample, sample2, sample3, active=True):
-        d_local, factor, density = self.sample_local(sample3)
+        # mi.Point2f: a Python list, as Mitsuba's C++ emitters accept through their bindings.
+        d_local, factor, density = self.sample_local(mi.Point2f(sample3))
         # Directions the light cannot draw (density 0) carry no light either: weight 0.
         value_over_pdf = dr.select(density > 0, factor / dr.maximum(density, 1e-30), 0.0)
         return emitted_ray(self.m_intensity, self.m_to_world, time, wavelength_sample,
