@@ -10,7 +10,7 @@ from bsdf_checks import (albedo, all_finite, direction, eval_pairs, make_si, ran
                          sample_weights)
 from lobes_checks import assert_sample_agrees_with_eval_pdf
 from shadelab.plugins.bsdfs import microfacet as mf
-from shadelab.plugins.bsdfs.disney_math import FRESNEL_MODES, SCALAR_PARAMS, disney_f
+from shadelab.plugins.bsdfs.disney_math import DEFAULTS, FRESNEL_MODES, SCALAR_PARAMS, disney_f
 
 
 def disney(**params):
@@ -53,8 +53,9 @@ def test_clearcoat_is_principled_divided_by_4_cos_cos():
 
 
 def test_clearcoat_at_gloss_1_is_float_exact():
-    """At alpha = 0.001 our GTR1 matches float64 near the peak, where principled's float32
-    form 1 + (alpha^2 - 1) cos^2 is off by ~1% (the one larger difference in the table)."""
+    """At alpha = 0.001 our GTR1 matches float64 near the peak (sin^2 from h_x^2 + h_y^2),
+    where principled's float32 form 1 + (alpha^2 - 1) cos^2 is up to 10 % off (the one large
+    difference in the table)."""
     theta = np.linspace(0, 0.014, 200)
     h = np.stack([np.sin(theta), 0 * theta, np.cos(theta)], -1).astype(np.float32).astype(np.float64)
     a2 = 1e-6
@@ -62,9 +63,14 @@ def test_clearcoat_at_gloss_1_is_float_exact():
     exact = (a2 - 1) / (np.pi * np.log(a2) * (a2 * cos2 + (1 - cos2)))
     np.testing.assert_allclose(mf.D_GTR1(mi.Float(0.001), mi.Vector3f(h[:, 0], h[:, 1], h[:, 2])),
                                exact, rtol=1e-5)
-    wi, wo = dc.direction_pairs(8000)
-    errors = dc.relative_errors(dc.CLEARCOAT_GLOSS_1[0], wi, wo, clearcoat_normalised=True)
-    assert np.median(errors) < 1e-4 and errors.max() < 0.03
+    params = dc.CLEARCOAT_GLOSS_1[0]
+    wi, wo = (w.astype(np.float32).astype(np.float64) for w in dc.direction_pairs(8000))
+    reference = dc.disney_brdf_f64({**DEFAULTS, **params}, wi, wo)["clearcoat"] * wo[:, 2:3]
+    ours = eval_pairs(dc.bsdf_dicts(params)[0], wi, wo)[0]
+    keep = reference > dc.TINY
+    assert np.max(np.abs(ours - reference)[keep] / reference[keep]) < 1e-5
+    errors = dc.relative_errors(params, wi, wo, clearcoat_normalised=True)
+    assert np.median(errors) < 1e-4 and errors.max() < 0.15
 
 
 def test_metal_with_zero_specular_is_not_black():
@@ -86,7 +92,6 @@ def test_schlick_mode_is_burleys_disney_brdf():
     wi, wo = random_hemisphere(4000, 5), random_hemisphere(4000, 6)
     for _ in range(6):
         p = random_params(rng)
-        p["clearcoat_gloss"] = min(p["clearcoat_gloss"], 0.9)   # away from the float32 limit
         ours = eval_pairs(disney(**p), wi, wo)[0] / wo[:, 2:3]
         ref = sum(dc.disney_brdf_f64(p, wi, wo).values())
         keep = ref > dc.TINY

@@ -20,6 +20,7 @@ from mitsuba.chi2 import BSDFAdapter, ChiSquareTest, SphericalDomain
 
 import disney_checks as dc
 from bsdf_checks import eval_pairs
+from test_disney_chi2 import PlaneOfIncidenceDomain
 
 F = mi.BSDFFlags
 # The one flag difference by design: principled marks its specular BackSide even without
@@ -102,12 +103,11 @@ def test_flags_and_components_follow_params_update():
     assert not mi.has_flag(b.flags(), F.GlossyTransmission)
 
 
-def chi2_passes(xml, wi):
-    """Mitsuba's chi-square set-up of test01-04 (SphericalDomain, 3D samples) for disney."""
+def chi2_passes(xml, wi, domain):
+    """Mitsuba's chi-square set-up of test01-04 (1M 3D samples) for disney."""
     sample_func, pdf_func = BSDFAdapter("disney", xml + '<string name="fresnel" value="dielectric"/>',
                                         wi=wi)
-    test = ChiSquareTest(domain=SphericalDomain(), sample_func=sample_func, pdf_func=pdf_func,
-                         sample_dim=3)
+    test = ChiSquareTest(domain=domain, sample_func=sample_func, pdf_func=pdf_func, sample_dim=3)
     return test.run()
 
 
@@ -131,9 +131,14 @@ CHI2 = {
 @pytest.mark.slow
 @pytest.mark.parametrize("case", sorted(CHI2))
 def test_chi2(case):
-    """Mitsuba's test01-04."""
+    """Mitsuba's test01-04, on Mitsuba's SphericalDomain, but for "spec_trans outside" on the
+    rotated domain of test_disney_chi2: there the SphericalDomain's pdf quadrature is off for
+    principled too (p = 0.025 at Mitsuba's 1M samples, 9e-16 at 4M; disney p = 0.0067 at 1M,
+    with the same sampled histogram before and after this suite's changes). On the rotated
+    domain both pass at 1M (principled p = 0.07, disney p = 0.08)."""
     xml, wi = CHI2[case]
-    assert chi2_passes(xml, dr.normalize(mi.ScalarVector3f(wi)))
+    domain = PlaneOfIncidenceDomain(0.0) if case == "spec_trans outside" else SphericalDomain()
+    assert chi2_passes(xml, dr.normalize(mi.ScalarVector3f(wi)), domain)
 
 
 @pytest.mark.parametrize("eta", [0.5, 1 / 1.33, 1.0, 1.5])

@@ -209,6 +209,8 @@ def test_F_dielectric_precise(eta):
         assert np.all(np.array(mf.F_dielectric(mi.Float(COS), mi.Float(eta))) == 0)
         return
     assert_precise(np.array(mf.F_dielectric(mi.Float(COS[keep]), mi.Float(eta))), ref[keep])
+    # The transmittance 1 - F too, which the transmission lobe uses (small at grazing).
+    assert_precise(np.array(mf.T_dielectric(mi.Float(COS[keep]), mi.Float(eta))), 1 - ref[keep])
 
 
 def test_half_vector_precise_next_to_the_mirror_direction():

@@ -47,7 +47,7 @@ import mitsuba as mi
 from shadelab.errors import ShadelabError
 from shadelab.plugins.bsdfs.microfacet import (
     D_GGX_aniso, D_GTR1, F_Schlick, F_dielectric, G_Smith_separable, f_transmission,
-    refraction_half_vector, schlick_weight)
+    T_dielectric, refraction_half_vector, schlick_weight)
 from shadelab.plugins.bsdfs.numerics import COS_SUM_FLOOR, PROB_FLOOR, half_vector_up, safe_div
 
 # Parameter defaults, those of Mitsuba's principled, so that a scene can swap the two.
@@ -213,12 +213,13 @@ def transmission_lobes(wi, wo, params, radiance=True):
     weight = (1 - p["metallic"]) * p["spec_trans"]
     h, eta_path = dielectric_half_vector(wi, wo, p["eta"])
     F = F_dielectric(dr.dot(wi, h), p["eta"])
+    T = T_dielectric(dr.dot(wi, h), p["eta"])   # 1 - F, exact where F is near 1
     ax, ay = alpha_xy(p["roughness"], p["anisotropic"])
     D = D_GGX_aniso(ax, ay, h)
     G = G_Smith_separable(ax, ay, wi, wo, h, two_sided=True)
     cos_i, cos_o = dr.abs(wi.z), dr.abs(wo.z)
     inner = weight * f_specular(F, D, G, cos_i, cos_o)
-    T = (1 - F) / dr.square(eta_path) if radiance else 1 - F
+    T = T / dr.square(eta_path) if radiance else T
     transmission = (dr.sqrt(mi.Spectrum(p["base_color"]))
                     * (weight * f_transmission(T, D, G, wi, wo, h, eta_path)))
     return {"inner_specular": mi.Spectrum(dr.select((wi.z < 0) & (wo.z < 0), inner, 0)),
@@ -256,9 +257,9 @@ def lobe_weights(params, cos_i, wavelengths=None):
     clearcoat = 0.25 * p["clearcoat"] * F_Schlick(CLEARCOAT_F0, cos_i)
     if "spec_trans" not in params:
         return diffuse, specular, clearcoat, 0.0
-    F = F_dielectric(cos_i, p["eta"])
-    transmission = ((1 - p["metallic"]) * p["spec_trans"] * (1 - F)
+    F, T = F_dielectric(cos_i, p["eta"]), T_dielectric(cos_i, p["eta"])
+    transmission = ((1 - p["metallic"]) * p["spec_trans"] * T
                     * luminance(dr.sqrt(base), wavelengths))
     inside = cos_i < 0
     return (dr.select(inside, 0, diffuse), dr.select(inside, F, specular),
-            dr.select(inside, 0, clearcoat), dr.select(inside, 1 - F, transmission))
+            dr.select(inside, 0, clearcoat), dr.select(inside, T, transmission))

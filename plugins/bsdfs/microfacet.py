@@ -143,19 +143,8 @@ def F_Schlick(f0, cos_theta):
     return dr.lerp(f0, 1, schlick_weight(cos_theta))
 
 
-def F_dielectric(cos_theta_i, eta):
-    """Exact unpolarised Fresnel reflectance of a dielectric interface, relative IOR eta =
-    eta_t / eta_i for cos_theta_i >= 0 and 1 / eta from the other side (Mitsuba's ``fresnel``
-    convention; Walter et al. 2007, eq. 22): F = (r_s^2 + r_p^2) / 2 with
-
-        r_s = (c_i - eta c_t) / (c_i + eta c_t) = (1 - eta^2) / (c_i + eta c_t)^2
-        r_p = (c_t - eta c_i) / (c_t + eta c_i) = (1 - eta^2) (1 - sin_i^2 (1 + eta^2) / eta^2)
-                                                  / (c_t + eta c_i)^2
-
-    The second forms (from c_t^2 = 1 - sin_i^2 / eta^2) do not cancel where c_i ~ eta c_t
-    (eta near 1, e.g. principled's 1.001); mi.fresnel's first forms lose 1e-4 there. sin_i^2
-    is the fused 1 - c_i^2. Total internal reflection gives 1, eta = 1 gives 0. Near the
-    critical angle (eta < 1) F has a square-root singularity: there no float32 form is exact."""
+def _fresnel_dielectric(cos_theta_i, eta):
+    """(F, T = 1 - F) of a dielectric interface, each without cancellation (F_dielectric)."""
     outside = cos_theta_i >= 0
     # 1 - eta^2 and 1 / eta^2 of the side's eta, from the given eta: from inside, 1 - 1/eta^2
     # is (eta^2 - 1) / eta^2 (with a rounded 1/eta it would lose 1e-4 near the critical angle).
@@ -170,10 +159,38 @@ def F_dielectric(cos_theta_i, eta):
     # eta > 1 (the first form cancels at grazing incidence when eta is near 1).
     c_t2 = (dr.square(c_i) - one_minus_eta2) * inv_eta2
     c_t = dr.sqrt(dr.maximum(c_t2, 0))
-    r_s = safe_div(one_minus_eta2, dr.square(c_i + eta * c_t))
-    r_p = safe_div(one_minus_eta2 * (1 - s2_i * (1 + dr.square(eta)) * inv_eta2),
-                   dr.square(c_t + eta * c_i))
-    return dr.select(c_t2 < 0, 1, 0.5 * (dr.square(r_s) + dr.square(r_p)))
+    d_s, d_p = dr.square(c_i + eta * c_t), dr.square(c_t + eta * c_i)
+    r_s = safe_div(one_minus_eta2, d_s)
+    r_p = safe_div(one_minus_eta2 * (1 - s2_i * (1 + dr.square(eta)) * inv_eta2), d_p)
+    F = 0.5 * (dr.square(r_s) + dr.square(r_p))
+    # 1 - r^2 = 4 eta c_i c_t / d for both polarisations: exact where F is near 1.
+    T = 2 * eta * c_i * c_t * (safe_div(1, d_s) + safe_div(1, d_p))
+    tir = c_t2 < 0
+    return (dr.select(tir, 1, dr.select(F <= 0.5, F, 1 - T)),
+            dr.select(tir, 0, dr.select(T <= 0.5, T, 1 - F)))
+
+
+def F_dielectric(cos_theta_i, eta):
+    """Exact unpolarised Fresnel reflectance of a dielectric interface, relative IOR eta =
+    eta_t / eta_i for cos_theta_i >= 0 and 1 / eta from the other side (Mitsuba's ``fresnel``
+    convention; Walter et al. 2007, eq. 22): F = (r_s^2 + r_p^2) / 2 with
+
+        r_s = (c_i - eta c_t) / (c_i + eta c_t) = (1 - eta^2) / (c_i + eta c_t)^2
+        r_p = (c_t - eta c_i) / (c_t + eta c_i) = (1 - eta^2) (1 - sin_i^2 (1 + eta^2) / eta^2)
+                                                  / (c_t + eta c_i)^2
+
+    The second forms (from c_t^2 = 1 - sin_i^2 / eta^2) do not cancel where c_i ~ eta c_t
+    (eta near 1, e.g. principled's 1.001); mi.fresnel's first forms lose 1e-4 there. Where F
+    is near 1 it is 1 - T_dielectric. sin_i^2 is the fused 1 - c_i^2. Total internal
+    reflection gives 1, eta = 1 gives 0. Near the critical angle (eta < 1) F has a
+    square-root singularity: there no float32 form is exact."""
+    return _fresnel_dielectric(cos_theta_i, eta)[0]
+
+
+def T_dielectric(cos_theta_i, eta):
+    """1 - F_dielectric without cancellation where F is near 1 (grazing incidence):
+    (t_s + t_p) / 2 with 1 - r^2 = 4 eta c_i c_t / (c_i + eta c_t)^2, resp. (c_t + eta c_i)^2."""
+    return _fresnel_dielectric(cos_theta_i, eta)[1]
 
 
 def f0_from_eta(eta):
