@@ -62,7 +62,8 @@ LOBES = {
 CLEARCOAT = _grid(base_color=[[0, 0, 0]], specular=[0.0], clearcoat=[0.5, 1.0],
                   clearcoat_gloss=[0.0, 0.5])
 # At clearcoat_gloss = 1 (alpha = 0.001) principled's GTR1 denominator 1 + (alpha^2 - 1) cos^2
-# cancels in float32 near the peak (about 1% there); ours is written alpha^2 cos^2 + sin^2.
+# cancels in float32 near the peak (up to 10 % off float64 there); ours takes sin^2 from
+# h_x^2 + h_y^2 (1e-6 from float64).
 CLEARCOAT_GLOSS_1 = _grid(base_color=[[0, 0, 0]], specular=[0.0], clearcoat=[1.0],
                           clearcoat_gloss=[1.0])
 
@@ -70,8 +71,8 @@ CLEARCOAT_GLOSS_1 = _grid(base_color=[[0, 0, 0]], specular=[0.0], clearcoat=[1.0
 # principled 3.9.1 does not weigh it by 1 - spec_trans (see test_principled_sheen_ignores_
 # spec_trans); everything else agrees at float precision, except from inside near the
 # critical angle of total internal reflection at specular 1 (eta 1.79), where F's slope in
-# wi.h is unbounded: float32 rounding of h there gives up to 1.1e-3 (54 of 34528 pairs of
-# the 20k-pair table, values 1e-4..2e-3; the tests' 4k pairs stay below 1e-3).
+# wi.h is unbounded: float32 rounding of h there gives up to 2.5e-3 between the two (both are
+# 3e-3 from a float64 transcription there; the tests' 4k pairs stay below 1e-3).
 SPEC_TRANS = (_grid(spec_trans=[0.5, 1.0], roughness=[0.0, 0.3, 0.8], anisotropic=[0.0, 0.5],
                     base_color=[WHITE, RED])
               + _grid(spec_trans=[0.5, 1.0], metallic=[0.3], spec_tint=[0.5], specular=[0.2, 1.0],

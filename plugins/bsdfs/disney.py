@@ -8,17 +8,13 @@ import numpy as np
 
 from shadelab.errors import ShadelabError
 from shadelab.plugins.bsdfs.disney_math import (
-    DEFAULTS, _with_defaults, alpha_clearcoat, alpha_xy, dielectric_half_vector, disney_lobes,
-    lobe_weights, transmission_lobes)
+    DEFAULTS, ETA_ONE_TRANSMISSIVE, alpha_clearcoat, alpha_xy, dielectric_half_vector, disney_lobes,
+    lobe_weights, transmission_lobes, with_defaults)
 from shadelab.plugins.bsdfs.microfacet import (
     f0_from_eta, pdf_GTR1, pdf_vndf_GGX, reflection_jacobian, refraction_jacobian, sample_GTR1,
     sample_vndf_GGX)
 from shadelab.plugins.bsdfs.numerics import (
     PROB_FLOOR, as_point2, as_vector, half_vector_up, reflect_about)
-
-# principled replaces eta = 1 (no interface: no refraction, h undefined) by this when the
-# BSDF transmits; disney does the same, so that the two stay interchangeable.
-ETA_ONE_TRANSMISSIVE = 1.001
 
 # ---------------------------------------------------------------------------------------
 # The plugin
@@ -164,7 +160,7 @@ class DisneyBSDF(mi.BSDF):
             raise ShadelabError("disney: parameter 'flatness' is not supported: "
                                 "disney calls it subsurface")
         self.fresnel = props.get("fresnel", "schlick")
-        _with_defaults({"fresnel": self.fresnel})
+        with_defaults({"fresnel": self.fresnel})
         eta = _eta_texture(props)
         self.textures = {name: _texture(props, name) for name in DEFAULTS
                          if not (name == "specular" and eta is not None)}
@@ -199,7 +195,7 @@ class DisneyBSDF(mi.BSDF):
             p["specular"] = f0_from_eta(p["eta"]) / 0.08
         p["base_color"] = self.textures["base_color"].eval(si, active)
         p["fresnel"] = self.fresnel
-        return _with_defaults(p)
+        return with_defaults(p)
 
     def _enabled(self, ctx):
         """For each of LOBES: whether the BSDF has it and ctx enables its component."""

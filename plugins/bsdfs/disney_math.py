@@ -47,8 +47,9 @@ import mitsuba as mi
 from shadelab.errors import ShadelabError
 from shadelab.plugins.bsdfs.microfacet import (
     D_GGX_aniso, D_GTR1, F_Schlick, F_dielectric, G_Smith_separable, f_transmission,
-    T_dielectric, refraction_half_vector, schlick_weight)
-from shadelab.plugins.bsdfs.numerics import COS_SUM_FLOOR, PROB_FLOOR, half_vector_up, safe_div
+    FT_dielectric, refraction_half_vector, schlick_weight)
+from shadelab.plugins.bsdfs.numerics import (
+    COS_SUM_FLOOR, MAX_F0_FOR_ETA, PROB_FLOOR, half_vector_up, safe_div)
 
 # Parameter defaults, those of Mitsuba's principled, so that a scene can swap the two.
 DEFAULTS = {"base_color": 0.5, "roughness": 0.5, "metallic": 0.0, "specular": 0.5,
@@ -65,6 +66,9 @@ SHEEN_ALBEDO = 0.1
 # With spec_trans, specular 0 (eta = 1: no refraction, h undefined) counts as this, as in
 # principled.
 MIN_SPECULAR_TRANSMISSIVE = 1e-3
+# Likewise eta = 1 given with spec_trans counts as this (principled's value), so that the two
+# plugins stay interchangeable.
+ETA_ONE_TRANSMISSIVE = 1.001
 # Least probability weight of the specular lobe: its grazing Fresnel term never vanishes.
 MIN_SPECULAR_WEIGHT = 0.02
 
@@ -90,7 +94,7 @@ def c_spec0(base_color, c_tint, specular, spec_tint, metallic):
 
 def eta_from_specular(specular):
     """The relative IOR whose f0 is 0.08 specular: (1 + sqrt(0.08 s)) / (1 - sqrt(0.08 s))."""
-    r = dr.sqrt(dr.clip(0.08 * specular, 0, 0.99))
+    r = dr.sqrt(dr.clip(0.08 * specular, 0, MAX_F0_FOR_ETA))
     return (1 + r) / (1 - r)
 
 
@@ -143,7 +147,8 @@ def fresnel_specular(p, c0, cos_d):
     return F
 
 
-def _with_defaults(params):
+def with_defaults(params):
+    """The parameters with the plugin defaults filled in, fresnel checked and eta derived."""
     p = {"fresnel": "schlick", "spec_trans": 0.0, **DEFAULTS, **params}
     if p["fresnel"] not in FRESNEL_MODES:
         raise ShadelabError(f"disney: fresnel = '{p['fresnel']}' is unknown; "
@@ -160,7 +165,7 @@ def disney_lobes(wi, wo, params, wavelengths=None):
     """The lobes of the Disney BRDF f(wi, wo) (no cosine factor), as a dict of mi.Spectrum:
     ``diffuse`` (Burley diffuse blended with fake subsurface, times 1 - metallic), ``sheen``,
     ``specular`` and ``clearcoat``. Same arguments as :func:`disney_f`."""
-    p = _with_defaults(params)
+    p = with_defaults(params)
     base = mi.Spectrum(p["base_color"])
     above = (wi.z > 0) & (wo.z > 0)
     cos_i, cos_o = dr.maximum(wi.z, 0), dr.maximum(wo.z, 0)   # n.l := max(0, n.l)
@@ -209,11 +214,10 @@ def transmission_lobes(wi, wo, params, radiance=True):
     sides) and ``inner_specular`` (the dielectric reflection seen from inside, wi and wo
     below). ``radiance``: radiance transport, which carries the 1 / eta^2 solid-angle
     compression of refraction (Veach 1997, sec. 5.2); False for importance."""
-    p = _with_defaults(params)
+    p = with_defaults(params)
     weight = (1 - p["metallic"]) * p["spec_trans"]
     h, eta_path = dielectric_half_vector(wi, wo, p["eta"])
-    F = F_dielectric(dr.dot(wi, h), p["eta"])
-    T = T_dielectric(dr.dot(wi, h), p["eta"])   # 1 - F, exact where F is near 1
+    F, T = FT_dielectric(dr.dot(wi, h), p["eta"])   # T = 1 - F, exact where F is near 1
     ax, ay = alpha_xy(p["roughness"], p["anisotropic"])
     D = D_GGX_aniso(ax, ay, h)
     G = G_Smith_separable(ax, ay, wi, wo, h, two_sided=True)
@@ -248,7 +252,7 @@ def lobe_weights(params, cos_i, wavelengths=None):
     diffuse albedo is that of a Lambertian C_d, the microfacet ones are F(cos_i) and
     1 - F_dielectric(cos_i). With spec_trans, cos_i < 0 (inside) has only the dielectric
     reflection and transmission, weighed F and 1 - F."""
-    p = _with_defaults(params)
+    p = with_defaults(params)
     base = mi.Spectrum(p["base_color"])
     lum = luminance(base, wavelengths)
     diffuse = (1 - p["metallic"]) * (1 - p["spec_trans"]) * (lum + SHEEN_ALBEDO * p["sheen"])
@@ -257,7 +261,7 @@ def lobe_weights(params, cos_i, wavelengths=None):
     clearcoat = 0.25 * p["clearcoat"] * F_Schlick(CLEARCOAT_F0, cos_i)
     if "spec_trans" not in params:
         return diffuse, specular, clearcoat, 0.0
-    F, T = F_dielectric(cos_i, p["eta"]), T_dielectric(cos_i, p["eta"])
+    F, T = FT_dielectric(cos_i, p["eta"])
     transmission = ((1 - p["metallic"]) * p["spec_trans"] * T
                     * luminance(dr.sqrt(base), wavelengths))
     inside = cos_i < 0

@@ -19,8 +19,8 @@ import drjit as dr
 import mitsuba as mi
 
 from shadelab.plugins.bsdfs.numerics import (
-    COS_EPS, GTR1_MAX_A2, GTR1_MIN_A2, GTR1_SERIES_BELOW, MIN_NORMAL_Z, expm1, safe_div,
-    sin2_theta)
+    COS_EPS, DIV_FLOOR, GTR1_MAX_A2, GTR1_MIN_A2, GTR1_SERIES_BELOW, MIN_NORMAL_Z, SQUARE_FLOOR,
+    TINY_BASE, expm1, safe_div, sin2_theta)
 
 
 # ---------------------------------------------------------------------------------------
@@ -59,7 +59,7 @@ def gtr1_ratio(alpha):
     alpha = dr.minimum(alpha, 1)
     x = (alpha - 1) * (alpha + 1)   # alpha^2 - 1 without cancellation
     series = dr.abs(x) < GTR1_SERIES_BELOW
-    log_a2 = 2 * dr.log(dr.select(series, 0.5, dr.maximum(alpha, 1e-19)))
+    log_a2 = 2 * dr.log(dr.select(series, 0.5, dr.maximum(alpha, TINY_BASE)))
     return dr.select(series, 1 + x * (0.5 - x / 12), x / log_a2)
 
 
@@ -75,8 +75,8 @@ def D_Beckmann(alpha, h):
     """Beckmann (Walter et al. 2007, eq. 25):
     D = exp(-tan^2 / alpha^2) / (pi alpha^2 cos^4),  tan^2 = (h_x^2 + h_y^2) / h_z^2."""
     # In the log domain: the quotient of two underflowing terms near grazing stays finite.
-    c2 = dr.maximum(dr.square(h.z), 1e-20)
-    a2 = dr.maximum(dr.square(alpha), 1e-20)
+    c2 = dr.maximum(dr.square(h.z), SQUARE_FLOOR)
+    a2 = dr.maximum(dr.square(alpha), SQUARE_FLOOR)
     log_d = -sin2_theta(h) / (c2 * a2) - dr.log(dr.pi * a2) - 2 * dr.log(c2)
     return dr.select(h.z > 0, dr.exp(log_d), 0)
 
@@ -143,8 +143,9 @@ def F_Schlick(f0, cos_theta):
     return dr.lerp(f0, 1, schlick_weight(cos_theta))
 
 
-def _fresnel_dielectric(cos_theta_i, eta):
-    """(F, T = 1 - F) of a dielectric interface, each without cancellation (F_dielectric)."""
+def FT_dielectric(cos_theta_i, eta):
+    """(F, T = 1 - F) of a dielectric interface, each without cancellation (F_dielectric,
+    T_dielectric), in one evaluation."""
     outside = cos_theta_i >= 0
     # 1 - eta^2 and 1 / eta^2 of the side's eta, from the given eta: from inside, 1 - 1/eta^2
     # is (eta^2 - 1) / eta^2 (with a rounded 1/eta it would lose 1e-4 near the critical angle).
@@ -184,13 +185,13 @@ def F_dielectric(cos_theta_i, eta):
     is near 1 it is 1 - T_dielectric. sin_i^2 is the fused 1 - c_i^2. Total internal
     reflection gives 1, eta = 1 gives 0. Near the critical angle (eta < 1) F has a
     square-root singularity: there no float32 form is exact."""
-    return _fresnel_dielectric(cos_theta_i, eta)[0]
+    return FT_dielectric(cos_theta_i, eta)[0]
 
 
 def T_dielectric(cos_theta_i, eta):
     """1 - F_dielectric without cancellation where F is near 1 (grazing incidence):
     (t_s + t_p) / 2 with 1 - r^2 = 4 eta c_i c_t / (c_i + eta c_t)^2, resp. (c_t + eta c_i)^2."""
-    return _fresnel_dielectric(cos_theta_i, eta)[1]
+    return FT_dielectric(cos_theta_i, eta)[1]
 
 
 def f0_from_eta(eta):
@@ -237,7 +238,7 @@ def sample_vndf_GGX(wi, alpha_x, alpha_y, u):
     vh = dr.normalize(mi.Vector3f(alpha_x * wi.x, alpha_y * wi.y, wi.z))
     # 2. An orthonormal basis around vh (T1 = x when vh is the normal).
     len2 = dr.square(vh.x) + dr.square(vh.y)
-    inv_len = dr.rsqrt(dr.maximum(len2, 1e-30))
+    inv_len = dr.rsqrt(dr.maximum(len2, DIV_FLOOR))
     t1 = dr.select(len2 > 0, mi.Vector3f(-vh.y * inv_len, vh.x * inv_len, 0),
                    mi.Vector3f(1, 0, 0))
     t2 = dr.cross(vh, t1)

@@ -31,6 +31,12 @@ EPS = 1e-12
 COS_EPS = 1e-12
 # Smallest base handed to pow or log: log2(1e-30) is finite, so are pow's value and gradients.
 TINY_BASE = 1e-30
+# Floor of a squared cosine or alpha inside Beckmann's log-domain D: ln(1e-20) = -46 keeps
+# exp(-tan^2 / alpha^2) / cos^4 finite where both parts underflow (exactly grazing h).
+SQUARE_FLOOR = 1e-20
+# Largest f0 = 0.08 specular turned into an IOR, (1 + sqrt(f0)) / (1 - sqrt(f0)): 0.99 is
+# eta = 399, far beyond any material, and keeps the denominator >= 0.005.
+MAX_F0_FOR_ETA = 0.99
 # Largest value of one lobe's estimated albedo used for mixture weights: a Lafortune lobe
 # with |C wi| > 1 grows like |C wi|^p and would otherwise overflow the weights.
 MAX_ALBEDO_ESTIMATE = 1e6
