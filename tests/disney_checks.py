@@ -62,7 +62,8 @@ LOBES = {
 CLEARCOAT = _grid(base_color=[[0, 0, 0]], specular=[0.0], clearcoat=[0.5, 1.0],
                   clearcoat_gloss=[0.0, 0.5])
 # At clearcoat_gloss = 1 (alpha = 0.001) principled's GTR1 denominator 1 + (alpha^2 - 1) cos^2
-# cancels in float32 near the peak (about 1% there); ours is written alpha^2 cos^2 + sin^2.
+# cancels in float32 near the peak (up to 10 % off float64 there); ours takes sin^2 from
+# h_x^2 + h_y^2 (1e-6 from float64).
 CLEARCOAT_GLOSS_1 = _grid(base_color=[[0, 0, 0]], specular=[0.0], clearcoat=[1.0],
                           clearcoat_gloss=[1.0])
 
@@ -70,8 +71,8 @@ CLEARCOAT_GLOSS_1 = _grid(base_color=[[0, 0, 0]], specular=[0.0], clearcoat=[1.0
 # principled 3.9.1 does not weigh it by 1 - spec_trans (see test_principled_sheen_ignores_
 # spec_trans); everything else agrees at float precision, except from inside near the
 # critical angle of total internal reflection at specular 1 (eta 1.79), where F's slope in
-# wi.h is unbounded: float32 rounding of h there gives up to 1.1e-3 (54 of 34528 pairs of
-# the 20k-pair table, values 1e-4..2e-3; the tests' 4k pairs stay below 1e-3).
+# wi.h is unbounded: float32 rounding of h there gives up to 2.5e-3 between the two (both are
+# 3e-3 from a float64 transcription there; the tests' 4k pairs stay below 1e-3).
 SPEC_TRANS = (_grid(spec_trans=[0.5, 1.0], roughness=[0.0, 0.3, 0.8], anisotropic=[0.0, 0.5],
                     base_color=[WHITE, RED])
               + _grid(spec_trans=[0.5, 1.0], metallic=[0.3], spec_tint=[0.5], specular=[0.2, 1.0],
@@ -144,3 +145,46 @@ def lobe_table(n=20_000):
         e = np.concatenate(errors)
         rows.append((name, float(e.max()), float(e.mean()), len(errors)))
     return rows
+
+
+def disney_brdf_f64(p, wi, wo):
+    """Independent float64 transcription of disney.brdf (wdas/brdf), with Mitsuba's luminance:
+    its four lobes (diffuse with the subsurface blend, sheen, specular, clearcoat) for n x 3
+    arrays of unit wi (viewer) and wo (light), each n x 3 (per channel), without the cosine."""
+    def schlick(u):
+        return np.clip(1 - u, 0, 1) ** 5
+
+    def mix(a, b, t):
+        return a * (1 - t) + b * t
+
+    nl, nv = wo[:, 2:3], wi[:, 2:3]
+    h = (wi + wo) / np.linalg.norm(wi + wo, axis=1, keepdims=True)
+    ldoth = np.sum(wo * h, axis=1, keepdims=True)
+    cd = np.asarray(p["base_color"])
+    lum = cd @ [0.212671, 0.715160, 0.072169]
+    ctint = cd / lum if lum > 0 else np.ones(3)
+    cspec0 = mix(p["specular"] * 0.08 * mix(1, ctint, p["spec_tint"]), cd, p["metallic"])
+    fl, fv, fh = schlick(nl), schlick(nv), schlick(ldoth)
+    fd90 = 0.5 + 2 * ldoth ** 2 * p["roughness"]
+    fd = mix(1, fd90, fl) * mix(1, fd90, fv)
+    fss90 = ldoth ** 2 * p["roughness"]
+    ss = 1.25 * (mix(1, fss90, fl) * mix(1, fss90, fv) * (1 / (nl + nv) - 0.5) + 0.5)
+    aspect = np.sqrt(1 - 0.9 * p["anisotropic"])
+    ax = max(0.001, p["roughness"] ** 2 / aspect)
+    ay = max(0.001, p["roughness"] ** 2 * aspect)
+    ds = 1 / (np.pi * ax * ay * ((h[:, :1] / ax) ** 2 + (h[:, 1:2] / ay) ** 2 + h[:, 2:] ** 2) ** 2)
+
+    def g_aniso(v):
+        return 1 / (v[:, 2:] + np.sqrt((v[:, :1] * ax) ** 2 + (v[:, 1:2] * ay) ** 2 + v[:, 2:] ** 2))
+
+    gs = g_aniso(wo) * g_aniso(wi)
+    a = 0.1 * (1 - p["clearcoat_gloss"]) + 0.001 * p["clearcoat_gloss"]
+    dr_ = (a * a - 1) / (np.pi * np.log(a * a) * (1 + (a * a - 1) * h[:, 2:] ** 2))
+    gr = 1 / ((nl + np.sqrt(0.0625 + nl ** 2 - 0.0625 * nl ** 2))
+              * (nv + np.sqrt(0.0625 + nv ** 2 - 0.0625 * nv ** 2)))
+    sheen = fh * p["sheen"] * mix(1, ctint, p["sheen_tint"])
+    ones = np.ones((len(wi), 3))
+    return {"diffuse": (1 / np.pi) * mix(fd, ss, p["subsurface"]) * cd * (1 - p["metallic"]),
+            "sheen": sheen * (1 - p["metallic"]) * ones,
+            "specular": gs * mix(cspec0, 1, fh) * ds,
+            "clearcoat": 0.25 * p["clearcoat"] * gr * mix(0.04, 1, fh) * dr_ * ones}

@@ -10,7 +10,7 @@ from bsdf_checks import (albedo, all_finite, direction, eval_pairs, make_si, ran
                          sample_weights)
 from lobes_checks import assert_sample_agrees_with_eval_pdf
 from shadelab.plugins.bsdfs import microfacet as mf
-from shadelab.plugins.bsdfs.disney import FRESNEL_MODES, SCALAR_PARAMS, disney_f
+from shadelab.plugins.bsdfs.disney_math import DEFAULTS, FRESNEL_MODES, SCALAR_PARAMS, disney_f
 
 
 def disney(**params):
@@ -53,15 +53,24 @@ def test_clearcoat_is_principled_divided_by_4_cos_cos():
 
 
 def test_clearcoat_at_gloss_1_is_float_exact():
-    """At alpha = 0.001 our GTR1 matches float64 near the peak, where principled's float32
-    form 1 + (alpha^2 - 1) cos^2 is off by ~1% (the one larger difference in the table)."""
-    cos = np.linspace(0.9999, 1.0, 200).astype(np.float32).astype(np.float64)
+    """At alpha = 0.001 our GTR1 matches float64 near the peak (sin^2 from h_x^2 + h_y^2),
+    where principled's float32 form 1 + (alpha^2 - 1) cos^2 is up to 10 % off (the one large
+    difference in the table)."""
+    theta = np.linspace(0, 0.014, 200)
+    h = np.stack([np.sin(theta), 0 * theta, np.cos(theta)], -1).astype(np.float32).astype(np.float64)
     a2 = 1e-6
-    exact = (a2 - 1) / (np.pi * np.log(a2) * (a2 * cos ** 2 + (1 - cos ** 2)))
-    np.testing.assert_allclose(mf.D_GTR1(mi.Float(0.001), mi.Float(cos)), exact, rtol=2e-4)
-    wi, wo = dc.direction_pairs(8000)
-    errors = dc.relative_errors(dc.CLEARCOAT_GLOSS_1[0], wi, wo, clearcoat_normalised=True)
-    assert np.median(errors) < 1e-4 and errors.max() < 0.03
+    cos2 = h[:, 2] ** 2 / np.sum(h ** 2, -1)
+    exact = (a2 - 1) / (np.pi * np.log(a2) * (a2 * cos2 + (1 - cos2)))
+    np.testing.assert_allclose(mf.D_GTR1(mi.Float(0.001), mi.Vector3f(h[:, 0], h[:, 1], h[:, 2])),
+                               exact, rtol=1e-5)
+    params = dc.CLEARCOAT_GLOSS_1[0]
+    wi, wo = (w.astype(np.float32).astype(np.float64) for w in dc.direction_pairs(8000))
+    reference = dc.disney_brdf_f64({**DEFAULTS, **params}, wi, wo)["clearcoat"] * wo[:, 2:3]
+    ours = eval_pairs(dc.bsdf_dicts(params)[0], wi, wo)[0]
+    keep = reference > dc.TINY
+    assert np.max(np.abs(ours - reference)[keep] / reference[keep]) < 1e-5
+    errors = dc.relative_errors(params, wi, wo, clearcoat_normalised=True)
+    assert np.median(errors) < 1e-4 and errors.max() < 0.15
 
 
 def test_metal_with_zero_specular_is_not_black():
@@ -77,53 +86,14 @@ def test_metal_with_zero_specular_is_not_black():
     np.testing.assert_allclose(ours, ref, rtol=1e-3, atol=1e-6)
 
 
-def _disney_brdf_numpy(p, wi, wo):
-    """Independent float64 transcription of disney.brdf (wdas/brdf), with Mitsuba's luminance."""
-    def schlick(u):
-        return np.clip(1 - u, 0, 1) ** 5
-
-    def mix(a, b, t):
-        return a * (1 - t) + b * t
-
-    nl, nv = wo[:, 2:3], wi[:, 2:3]
-    h = (wi + wo) / np.linalg.norm(wi + wo, axis=1, keepdims=True)
-    ldoth = np.sum(wo * h, axis=1, keepdims=True)
-    cd = np.asarray(p["base_color"])
-    lum = cd @ [0.212671, 0.715160, 0.072169]
-    ctint = cd / lum if lum > 0 else np.ones(3)
-    cspec0 = mix(p["specular"] * 0.08 * mix(1, ctint, p["spec_tint"]), cd, p["metallic"])
-    fl, fv, fh = schlick(nl), schlick(nv), schlick(ldoth)
-    fd90 = 0.5 + 2 * ldoth ** 2 * p["roughness"]
-    fd = mix(1, fd90, fl) * mix(1, fd90, fv)
-    fss90 = ldoth ** 2 * p["roughness"]
-    ss = 1.25 * (mix(1, fss90, fl) * mix(1, fss90, fv) * (1 / (nl + nv) - 0.5) + 0.5)
-    aspect = np.sqrt(1 - 0.9 * p["anisotropic"])
-    ax = max(0.001, p["roughness"] ** 2 / aspect)
-    ay = max(0.001, p["roughness"] ** 2 * aspect)
-    ds = 1 / (np.pi * ax * ay * ((h[:, :1] / ax) ** 2 + (h[:, 1:2] / ay) ** 2 + h[:, 2:] ** 2) ** 2)
-
-    def g_aniso(v):
-        return 1 / (v[:, 2:] + np.sqrt((v[:, :1] * ax) ** 2 + (v[:, 1:2] * ay) ** 2 + v[:, 2:] ** 2))
-
-    gs = g_aniso(wo) * g_aniso(wi)
-    a = 0.1 * (1 - p["clearcoat_gloss"]) + 0.001 * p["clearcoat_gloss"]
-    dr_ = (a * a - 1) / (np.pi * np.log(a * a) * (1 + (a * a - 1) * h[:, 2:] ** 2))
-    gr = 1 / ((nl + np.sqrt(0.0625 + nl ** 2 - 0.0625 * nl ** 2))
-              * (nv + np.sqrt(0.0625 + nv ** 2 - 0.0625 * nv ** 2)))
-    sheen = fh * p["sheen"] * mix(1, ctint, p["sheen_tint"])
-    return (((1 / np.pi) * mix(fd, ss, p["subsurface"]) * cd + sheen) * (1 - p["metallic"])
-            + gs * mix(cspec0, 1, fh) * ds + 0.25 * p["clearcoat"] * gr * mix(0.04, 1, fh) * dr_)
-
-
 def test_schlick_mode_is_burleys_disney_brdf():
     """The default mode reproduces disney.brdf (float64 reference) for random parameters."""
     rng = np.random.default_rng(3)
     wi, wo = random_hemisphere(4000, 5), random_hemisphere(4000, 6)
     for _ in range(6):
         p = random_params(rng)
-        p["clearcoat_gloss"] = min(p["clearcoat_gloss"], 0.9)   # away from the float32 limit
         ours = eval_pairs(disney(**p), wi, wo)[0] / wo[:, 2:3]
-        ref = _disney_brdf_numpy(p, wi, wo)
+        ref = sum(dc.disney_brdf_f64(p, wi, wo).values())
         keep = ref > dc.TINY
         assert np.max(np.abs(ours - ref)[keep] / ref[keep]) < 1e-3, p
 
@@ -268,7 +238,8 @@ def test_disney_f_is_the_plugins_eval_without_cosine():
 def test_traverse_exposes_every_parameter_as_differentiable():
     params = mi.traverse(mi.load_dict(disney()))
     names = {k.split(".")[0] for k in params.keys()}
-    assert names == set(SCALAR_PARAMS) | {"base_color"}
+    # spec_trans too, as principled: it may become non-zero through params.update().
+    assert names == set(SCALAR_PARAMS) | {"base_color", "spec_trans"}
     assert all(not params.flags(k) & mi.ParamFlags.NonDifferentiable for k in params.keys())
 
 
@@ -321,7 +292,7 @@ def test_out_of_range_texture_is_a_load_error():
 
 
 @pytest.mark.parametrize("props, message", [
-    ({"eta": 1.5, "specular": 0.5}, "both eta and specular"), ({"eta": 0.9}, "eta must be"),
+    ({"eta": 1.5, "specular": 0.5}, "both eta and specular"), ({"eta": 0.0}, "eta must be"),
     ({"spec_trans": 1.5}, "spec_trans = 1.5"), ({"flatness": 0.5}, "subsurface"),
     ({"fresnel": "exact"}, "fresnel = 'exact'")])
 def test_unsupported_parameters_are_named(props, message):
