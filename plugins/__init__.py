@@ -13,6 +13,7 @@ import sys
 
 _KINDS = ("bsdfs", "emitters", "integrators")
 _registered: dict[str, str] = {}   # name -> kind
+_names: dict[str, str] = {}        # "module.Class" -> name (classes are redefined per variant)
 
 
 def _modules(kind: str):
@@ -44,14 +45,31 @@ def register_all() -> list[str]:
     register = {"bsdfs": mi.register_bsdf, "emitters": mi.register_emitter,
                 "integrators": mi.register_integrator}
     _registered.clear()
+    _names.clear()
     for kind in _KINDS:
         for module in _import_for_variant(list(_modules(kind))):
             for plugin_name, cls in getattr(module, "PLUGINS", {}).items():
                 register[kind](plugin_name, lambda props, _cls=cls: _cls(props))
                 _registered[plugin_name] = kind
+                _names[_class_key(cls)] = plugin_name
     return registered()
 
 
 def registered(kind: str | None = None) -> list[str]:
     """Names of the registered shadelab plugins (all kinds, or one of bsdfs/emitters/integrators)."""
     return sorted(n for n, k in _registered.items() if kind is None or k == kind)
+
+
+def _class_key(cls) -> str:
+    return f"{cls.__module__}.{cls.__qualname__}"
+
+
+def type_of(obj) -> str | None:
+    """The XML type name of a loaded shadelab plugin object (``fog`` for a FogIntegrator), or
+    None when it is not one. Mitsuba reports a Python plugin's class by its base class
+    (``SamplingIntegrator``); the registry knows which name each class was registered under."""
+    for cls in type(obj).__mro__:
+        name = _names.get(_class_key(cls))
+        if name is not None:
+            return name
+    return None

@@ -19,6 +19,8 @@ arrays into an ``mi.Mesh`` that can be placed in a scene dict like any other sha
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from .errors import ShadelabError
@@ -184,3 +186,206 @@ def quad_patch(n: int, size: float = 2.0, height: float = 0.0, normals: str | No
     faces = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
     nrm = _choose_normals(positions, faces, normals, exact, normalize)
     return make_mesh(name, positions, faces, nrm, texcoords, bsdf)
+
+
+# --------------------------------------------------------------------------------------
+# Topology for the effects planner: closed, convex, planar; point in mesh
+# --------------------------------------------------------------------------------------
+# Every step is a whole-array numpy operation on (V, 3) / (F, 3) arrays, with rows packed
+# into one int64 key where numpy would otherwise sort rows (``np.unique(axis=0)`` is about
+# ten times slower than a 1-D unique): the planner runs this on every mesh of a scene before
+# each render, and a million triangles must cost a fraction of the render.
+
+WELD = 1e-6            # vertices closer than this fraction of the mesh size are one vertex
+PLANE_TOL = 1e-4       # planar/convex tolerance, as a fraction of the mesh size
+
+
+@dataclass(frozen=True)
+class Topology:
+    """What the planner needs to know about a triangle mesh's shape."""
+
+    closed: bool                   # every edge shared by exactly two faces
+    convex: bool                   # closed, one piece, and no vertex outside any face plane
+    planar: bool                   # every face in one plane (an all-degenerate mesh too)
+    plane: tuple | None = None     # (point, unit normal) of a planar mesh with a proper face
+    faces: int = 0                 # faces with three distinct, finite corners
+
+
+def _pack_rows(keys: np.ndarray) -> np.ndarray:
+    """Rows of non-negative integers (each < 2**21) as one int64 key per row."""
+    out = np.zeros(len(keys), dtype=np.int64)
+    for k in range(keys.shape[1]):
+        out = (out << 21) | keys[:, k].astype(np.int64)
+    return out
+
+
+def weld_vertices(p: np.ndarray, size: float) -> np.ndarray:
+    """An index per vertex, equal for vertices at the same position (within ``WELD * size``)."""
+    cell = np.round((p - p.min(axis=0)) / (size * WELD)).astype(np.int64)
+    if cell.max(initial=0) < 2 ** 21:      # 3 x 21 bits: one int64 key per vertex
+        _, inverse = np.unique(_pack_rows(cell), return_inverse=True)
+    else:                                  # a huge range: sort rows (slower, still exact)
+        _, inverse = np.unique(cell, axis=0, return_inverse=True)
+    return inverse.reshape(-1)
+
+
+def _shared_edges(w: np.ndarray, n_vertices: int, pairs: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
+    """Per undirected edge: how many faces share it; and the (face, face) pairs that do.
+
+    One sort of the 3F edge keys ``min * V + max`` gives both.
+    """
+    a = np.concatenate([w[:, 0], w[:, 1], w[:, 2]])
+    b = np.concatenate([w[:, 1], w[:, 2], w[:, 0]])
+    key = np.minimum(a, b) * np.int64(n_vertices) + np.maximum(a, b)
+    if not pairs:
+        return np.unique(key, return_counts=True)[1], None
+    order = np.argsort(key, kind="stable")
+    key, face = key[order], np.tile(np.arange(len(w)), 3)[order]
+    starts = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
+    counts = np.diff(np.r_[starts, len(key)])
+    pair = np.flatnonzero(key[1:] == key[:-1])
+    return counts, np.stack([face[pair], face[pair + 1]], axis=1)
+
+
+def _one_piece(f: np.ndarray, n_vertices: int) -> bool:
+    """Whether the faces form one connected piece (label propagation with pointer jumping)."""
+    label = np.arange(n_vertices)
+    while True:
+        low = np.minimum(np.minimum(label[f[:, 0]], label[f[:, 1]]), label[f[:, 2]])
+        new = label.copy()
+        for k in range(3):
+            np.minimum.at(new, f[:, k], low)
+        new = new[new]                     # pointer jumping: halves the remaining depth
+        if np.array_equal(new, label):
+            break
+        label = new
+    return len(np.unique(label[np.unique(f)])) == 1
+
+
+def mesh_topology(positions: np.ndarray, faces: np.ndarray, tol: float = PLANE_TOL) -> tuple[bool, bool, bool]:
+    """(closed, convex, planar) of a triangle mesh; see :func:`analyse_mesh`."""
+    t = analyse_mesh(positions, faces, tol)
+    return t.closed, t.convex, t.planar
+
+
+def analyse_mesh(positions: np.ndarray, faces: np.ndarray, tol: float = PLANE_TOL,
+                 topology: bool = True) -> Topology:
+    """Closed, convex and planar, and the plane of a planar mesh.
+
+    Faces with a non-finite corner or an index out of range are dropped; vertices are merged
+    by position (meshes duplicate them along UV or normal seams), and faces with repeated
+    corners after merging have no area. What remains decides:
+
+    - planar: every used vertex within ``tol`` times the mesh size of the plane of one of
+      its faces with area (a planar mesh holds each of its faces, so one face suffices: the
+      largest of the first 1024); a mesh without a face of positive area (empty, or all
+      degenerate) is planar with no plane: it covers nothing, so it can neither see itself
+      nor block anything;
+    - closed: every edge shared by exactly two faces, and no face dropped for a non-finite
+      corner (a hole Mitsuba cannot close);
+    - convex: closed, one connected piece, and across every edge the neighbouring face's
+      centroid inside the face's plane (locally convex everywhere: with one closed piece,
+      convex); then, as a check, every vertex inside the planes of up to ``2e6 / V`` faces.
+
+    ``topology=False`` skips closed and convex (both False, the safe answer): what the
+    planner does where they cannot change its plan, or for meshes above its size limit.
+    """
+    p = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
+    f = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
+    if len(f) and (f.min() < 0 or f.max() >= len(p)):
+        f = f[np.all((f >= 0) & (f < len(p)), axis=1)]
+    finite = np.all(np.isfinite(p), axis=1)
+    holes = False
+    if not np.all(finite):
+        good = np.all(finite[f], axis=1)
+        holes, f = not np.all(good), f[good]
+    if len(f) == 0:
+        return Topology(False, False, True)
+    used = np.zeros(len(p), dtype=bool)
+    used[f.ravel()] = True
+    q = p[used]
+    size = float(np.max(q.max(axis=0) - q.min(axis=0)))
+    if not size > 0:
+        return Topology(False, False, True)
+
+    def cross(rows):
+        return np.cross(p[rows[:, 1]] - p[rows[:, 0]], p[rows[:, 2]] - p[rows[:, 0]])
+
+    candidates = f[:1024]
+    c = cross(candidates)
+    area2 = np.linalg.norm(c, axis=1)
+    if not area2.max() > 1e-12 * size * size:      # the first faces are degenerate: all of them?
+        candidates = f
+        c = cross(candidates)
+        area2 = np.linalg.norm(c, axis=1)
+        if not area2.max() > 1e-12 * size * size:
+            return Topology(False, False, True)
+    k = int(np.argmax(area2))
+    n0, o0 = c[k] / area2[k], p[candidates[k, 0]]
+    planar = bool(np.all(np.abs((q - o0) @ n0) <= tol * size))
+    plane = (tuple(map(float, o0)), tuple(map(float, n0))) if planar else None
+    if not topology or planar:          # a planar mesh is never convex: nothing more to learn
+        closed = topology and _closed(p, q, f, size, holes)[0]
+        return Topology(closed, False, planar, plane, len(f))
+    closed, w, f = _closed(p, q, f, size, holes)
+    if not closed:
+        return Topology(False, False, False, None, len(f))
+    c = cross(f)
+    area2 = np.linalg.norm(c, axis=1)
+    convex = (bool(np.all(area2 > 1e-12 * size * size))
+              and _convex(p, q, f, w, c / np.maximum(area2, 1e-300)[:, None], tol * size))
+    return Topology(True, convex, False, None, len(f))
+
+
+def _closed(p, q, f, size, holes):
+    """(closed, welded faces, faces) with faces that repeat a corner after welding removed."""
+    weld = np.zeros(len(p), dtype=np.int64)
+    used = np.zeros(len(p), dtype=bool)
+    used[f.ravel()] = True
+    weld[used] = weld_vertices(q, size)
+    w = weld[f]
+    proper = (w[:, 0] != w[:, 1]) & (w[:, 1] != w[:, 2]) & (w[:, 0] != w[:, 2])
+    w, f = w[proper], f[proper]
+    counts, _ = _shared_edges(w, len(p), pairs=False)
+    return bool(len(w)) and bool(np.all(counts == 2)) and not holes, w, f
+
+
+def _convex(p, q, f, w, n, tol) -> bool:
+    """Convexity of a closed mesh with unit face normals ``n`` (see analyse_mesh)."""
+    _, pairs = _shared_edges(w, len(p))
+    offset = np.sum(n * p[f[:, 0]], axis=1)
+    centroid = p[f].mean(axis=1)
+    for x, y in ((pairs[:, 0], pairs[:, 1]), (pairs[:, 1], pairs[:, 0])):
+        if np.any(np.sum(n[x] * centroid[y], axis=1) - offset[x] > tol):
+            return False                    # a reflex edge
+    if not _one_piece(w, len(p)):
+        return False                        # two convex pieces are not one convex shape
+    step = max(1, len(n) * len(q) // 2_000_000)
+    qt = np.ascontiguousarray(q.T)
+    n, offset = n[::step], offset[::step]
+    return not any(np.any(n[i:i + 256] @ qt - offset[i:i + 256, None] > tol)
+                   for i in range(0, len(n), 256))
+
+
+def point_in_mesh(point, positions: np.ndarray, faces: np.ndarray) -> bool:
+    """Ray-parity test (Moller-Trumbore): Mitsuba's ray queries return the first hit only.
+
+    Faces with a non-finite corner or no area are never hit.
+    """
+    p = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
+    f = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
+    v0, v1, v2 = (p[f[:, k]] for k in range(3))
+    d = np.array([0.5773, 0.5774, 0.5775])      # off-axis, so edges are not grazed exactly
+    e1, e2 = v1 - v0, v2 - v0
+    h = np.cross(d, e2)
+    a = np.sum(e1 * h, axis=1)
+    ok = np.abs(a) > 1e-12
+    with np.errstate(invalid="ignore", divide="ignore"):
+        inv = np.where(ok, 1.0 / np.where(ok, a, 1.0), 0.0)
+        s = np.asarray(point, dtype=np.float64) - v0
+        u = inv * np.sum(s * h, axis=1)
+        q = np.cross(s, e1)
+        v = inv * (q @ d)
+        t = inv * np.sum(e2 * q, axis=1)
+        hit = ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 0)
+    return bool(np.count_nonzero(hit) % 2)

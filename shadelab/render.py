@@ -33,8 +33,9 @@ def pass_sizes(spp: int, pass_spp: int) -> list[int]:
 
 
 def render(scene, spp: int | None = None, seed: int = 0, pass_spp: int = 16,
-           progress: bool | None = None, sensor: int = 0) -> RenderResult:
-    """Render ``scene`` with ``spp`` samples per pixel (default: the scene's sampler)."""
+           progress: bool | None = None, sensor: int = 0, integrator=None) -> RenderResult:
+    """Render ``scene`` with ``spp`` samples per pixel (default: the scene's sampler), with
+    its own integrator or ``integrator`` (the effects plan's)."""
     import drjit as dr
     import mitsuba as mi
 
@@ -45,7 +46,7 @@ def render(scene, spp: int | None = None, seed: int = 0, pass_spp: int = 16,
     start = time.perf_counter()
     for i, n in enumerate(passes):
         # Seeds far apart: Mitsuba derives each pixel's stream from (seed, pixel index).
-        img = mi.render(scene, spp=n, seed=seed * 1_000_003 + i, sensor=sensor)
+        img = mi.render(scene, spp=n, seed=seed * 1_000_003 + i, sensor=sensor, integrator=integrator)
         dr.eval(img)
         img = np.array(img, dtype=np.float64) * n
         accum = img if accum is None else accum + img

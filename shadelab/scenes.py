@@ -178,18 +178,63 @@ def scene_dict(path: str, defines: dict[str, str] | None = None) -> dict:
     return module.scene(**{k: _coerce(v) for k, v in defines.items()})
 
 
+class SceneSource:
+    """A scene file with its parameters: read as a tree (an XML element tree, or the dict
+    of a Python ``scene()``) and loaded, as written or from an edited tree.
+
+    `load` is the one place where shadelab turns a scene source into a Mitsuba scene; the
+    effects planner (`shadelab.planner`) is a stage after it that reads the same source.
+    """
+
+    def __init__(self, spec: str, defines: dict | None = None):
+        self.path = resolve(spec)
+        self.defines = dict(defines or {})
+        self.is_python = self.path.endswith(".py")
+        self._dict = None                  # the Python scene's dict, made once for reading
+        self._dict_loaded = False
+        if not self.is_python:
+            with open(self.path, encoding="utf-8", errors="replace") as f:
+                self.text = f.read()
+
+    def tree(self, fresh: bool = True):
+        """The source as a tree: an ``ET`` root element (XML) or the scene dict (Python).
+
+        ``fresh=False`` returns a shared tree that must only be read; a fresh one may be
+        edited and loaded (for a Python scene, ``scene()`` runs again: its objects, such as
+        meshes, then belong to one loaded scene only).
+        """
+        if not self.is_python:
+            return ET.fromstring(self.text)
+        if fresh:
+            return scene_dict(self.path, self.defines)
+        if self._dict is None:
+            self._dict = scene_dict(self.path, self.defines)
+        return self._dict
+
+    def load(self, tree=None):
+        """The Mitsuba scene: as written, or from ``tree`` (an edited `tree`)."""
+        import mitsuba as mi
+        if self.is_python:
+            if tree is None:
+                tree = self.tree(fresh=self._dict_loaded)
+                self._dict_loaded = True
+            try:
+                return mi.load_dict(tree)
+            except Exception as e:
+                raise ShadelabError(f"{self.path}: {mitsuba_message(e)}") from None
+        if tree is None:
+            return _load_xml(self.path, self.defines)
+        try:
+            return load_xml_text(ET.tostring(tree, encoding="unicode"),
+                                 os.path.dirname(os.path.abspath(self.path)),
+                                 **{k: str(v) for k, v in self.defines.items()})
+        except Exception as e:
+            raise ShadelabError(f"{self.path}: {mitsuba_message(e)}") from None
+
+
 def load_scene(spec: str, defines: dict[str, str] | None = None):
     """Load a scene (file path or shipped name) with ``$name`` parameters set by ``defines``."""
-    import mitsuba as mi
-    defines = defines or {}
-    path = resolve(spec)
-    if path.endswith(".py"):
-        d = scene_dict(path, defines)
-        try:
-            return mi.load_dict(d)
-        except Exception as e:
-            raise ShadelabError(f"{path}: {mitsuba_message(e)}") from None
-    return _load_xml(path, defines)
+    return SceneSource(spec, defines).load()
 
 
 def set_resolution(scene, width: int, height: int) -> None:

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from conftest import shared_path
-from shadelab import cli, planner, scenes
+from shadelab import cli, meshes, planner, scenes
 from shadelab.commands import plan as plan_command
 
 DATA = os.path.join(os.path.dirname(__file__), "data")
@@ -204,16 +204,16 @@ def _cube():
 
 def test_cube_is_closed_convex_and_encloses_its_centre():
     p, f = _cube()
-    assert planner.mesh_topology(p, f) == (True, True, False)
-    assert planner.point_in_mesh([0.1, 0.2, 0.3], p, f) and not planner.point_in_mesh([2, 0, 0], p, f)
+    assert meshes.mesh_topology(p, f) == (True, True, False)
+    assert meshes.point_in_mesh([0.1, 0.2, 0.3], p, f) and not meshes.point_in_mesh([2, 0, 0], p, f)
 
 
 def test_dented_cube_is_closed_not_convex_and_open_quad_is_planar():
     p, f = _cube()
     dented = p.copy()
     dented[7] *= 0.2
-    assert planner.mesh_topology(dented, f) == (True, False, False)
-    assert planner.mesh_topology(p, f[:2]) == (False, False, True)
+    assert meshes.mesh_topology(dented, f) == (True, False, False)
+    assert meshes.mesh_topology(p, f[:2]) == (False, False, True)
 
 
 def test_inspection_of_a_loaded_scene():
@@ -354,14 +354,14 @@ def test_explicit_settings_the_plan_changes_are_reported(tmp_path):
 
 def test_every_shipped_scene_has_a_golden_plan():
     missing = [i.name for i in scenes.list_scenes() if not os.path.exists(os.path.join(GOLDEN, i.name + ".json"))]
-    assert not missing, f"no golden plan for {missing}: run `shadelab plan --write-golden`"
+    assert not missing, f"no golden plan for {missing}: run `shadelab plan --write-golden tests/golden/plans`"
 
 
 @pytest.mark.parametrize("info", scenes.list_scenes(), ids=lambda i: i.name)
 def test_shipped_scene_matches_its_golden_plan(info, variant):
     path = os.path.join(GOLDEN, info.name + ".json")
     if not os.path.exists(path):
-        pytest.fail(f"no golden plan for {info.name}: run `shadelab plan --write-golden`")
+        pytest.fail(f"no golden plan for {info.name}: run `shadelab plan --write-golden tests/golden/plans`")
     with open(path) as f:
         assert plan_command.golden_plan(info.path) == json.load(f)
 

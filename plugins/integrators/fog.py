@@ -117,6 +117,13 @@ class FogIntegrator(mi.SamplingIntegrator):
             return fog_linear(z, self.z_f, self.z_b, self.s_f, self.s_b)
         return fog_exp(z, self.density) if self.mode == "exp" else fog_exp2(z, self.density)
 
+    def changes_image(self) -> bool:
+        """Whether s(z) can drop below 1 somewhere; a fog that keeps every colour is a no-op
+        (the planner then unwraps it). Anything not provably 1 (NaN included) counts as fog."""
+        if self.mode == "linear":
+            return not (self.s_f >= 1.0 and self.s_b >= 1.0)
+        return not self.density <= 0.0
+
     def aov_names(self):
         return self.nested.aov_names()
 

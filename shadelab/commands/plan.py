@@ -2,8 +2,9 @@
 
 Prints one row per effect (needed or not, the decision, a one-line reason) and, unless
 ``--no-pilot``, what the reductions save, measured by short pilot renders of the full and
-the planned configuration. ``--write-golden`` rewrites the golden plans of every shipped
-scene (tests/golden/plans/<name>.json), which tests/test_planner.py checks.
+the planned configuration. ``--write-golden DIR`` writes the plan of every shipped scene
+to DIR/<name>.json (the test suite keeps its golden plans in tests/golden/plans and checks
+them: ``shadelab plan --write-golden tests/golden/plans`` refreshes them).
 """
 from __future__ import annotations
 
@@ -16,15 +17,15 @@ from ._common import activate, add_scene_arguments, parse_defines
 
 NAME = "plan"
 HELP = "show which effects a scene needs, what the render drops and what that saves"
-GOLDEN_DIR = os.path.join(os.path.dirname(scenes.SCENES_DIR), "tests", "golden", "plans")
 
 
 def add_arguments(parser) -> None:
     add_scene_arguments(parser)
     parser.add_argument("--no-pilot", action="store_true", help="skip the pilot renders (decisions only)")
     parser.add_argument("--json", action="store_true", help="print the plan as JSON (effect -> decision)")
-    parser.add_argument("--write-golden", action="store_true",
-                        help=f"write the golden plan of every shipped scene to {GOLDEN_DIR}")
+    parser.add_argument("--write-golden", metavar="DIR",
+                        help="write the plan of every shipped scene to DIR/<name>.json "
+                             "(effect -> decision; the tests keep theirs in tests/golden/plans)")
 
 
 def golden_plan(path: str) -> dict:
@@ -32,7 +33,7 @@ def golden_plan(path: str) -> dict:
     return planner.plan_scene(path).plan.golden()
 
 
-def write_goldens(folder: str = GOLDEN_DIR) -> list[str]:
+def write_goldens(folder: str) -> list[str]:
     os.makedirs(folder, exist_ok=True)
     written = []
     for info in scenes.list_scenes():
@@ -49,7 +50,7 @@ def run(args) -> int:
     if args.write_golden:
         if args.defines:
             raise ShadelabError("--write-golden plans the shipped scenes with their defaults; drop -D")
-        for path in write_goldens():
+        for path in write_goldens(args.write_golden):
             print(path)
         return 0
     planned = planner.plan_scene(args.scene, parse_defines(args.defines), args.variant)

@@ -1,6 +1,6 @@
 """``shadelab render``: render a scene to OUT.exr (linear float32) and OUT.png (sRGB).
 
-By default the effects planner (shadelab/planner.py) runs first: the scene is rendered with
+By default the effects planner (shadelab/planner/) runs first: the scene is rendered with
 only the light transport it can show, and the summary line names every reduction. ``--full``
 renders exactly what the scene file says.
 """
@@ -34,19 +34,19 @@ def default_output(scene_spec: str) -> str:
     return os.path.join("out", name)
 
 
-def load_for_render(args, defines) -> tuple[object, str, str]:
-    """(scene, variant, note for the summary line): planned unless --full."""
+def load_for_render(args, defines) -> tuple[object, object, str, str]:
+    """(scene, integrator to render it with or None for its own, variant, note for the
+    summary line): planned unless --full. The planned integrator is loaded alone, so the
+    scene is loaded once."""
     variant = activate(args)
     if args.full or args.deferred:        # deferred shading replaces the integrator anyway
-        source = planner.Source(args.scene, defines)
-        scene = source.load()
-        if scene.integrator() is None:        # a dict scene without one: Mitsuba's XML default
-            scene = source.load(planner.IntegratorChange(type="path"))
-        return scene, variant, "full (no plan)"
+        import mitsuba as mi
+        scene = scenes.load_scene(args.scene, defines)
+        # A dict scene without one: Mitsuba's XML default.
+        integrator = mi.load_dict({"type": "path"}) if scene.integrator() is None else None
+        return scene, integrator, variant, "full (no plan)"
     planned = planner.plan_scene(args.scene, defines, args.variant)
-    plan = planned.plan
-    scene = planned.source.load(plan.change) if plan.change else planned.scene
-    return scene, plan.variant, planner.summary_suffix(plan)
+    return planned.scene, planned.integrator(), planned.plan.variant, planner.summary_suffix(planned.plan)
 
 
 def _render_deferred(scene, stem, args):
@@ -67,14 +67,14 @@ def run(args) -> int:
     resolution = parse_resolution(args.res)
     stem = imageio.output_stem(args.output or default_output(args.scene))
     imageio.check_writable(stem)                  # fail before a long render, not after
-    scene, variant, note = load_for_render(args, defines)
+    scene, integrator, variant, note = load_for_render(args, defines)
     if resolution:
         scenes.set_resolution(scene, *resolution)
     if args.deferred:
         result, outputs = _render_deferred(scene, stem, args)
         note = "deferred: " + note
     else:
-        result = pipeline.render(scene, spp=args.spp, seed=args.seed)
+        result = pipeline.render(scene, spp=args.spp, seed=args.seed, integrator=integrator)
         outputs = imageio.write_image(stem, result.image)
     print(pipeline.summary_line(os.path.basename(stem), result, variant, outputs) + "; " + note)
     return 0

@@ -67,20 +67,19 @@ def compare(path: str, side: int, spp: int, repeats: int = 3) -> Comparison | No
     from .measure import render, timed_render
 
     planned = planner.plan_scene(path)
-    change = planned.plan.change
     dropped = [r for r in planned.plan.reductions if r != "integrator"]
     if not dropped:
         return None
-    full, plan = planned.scene, planned.source.load(change)
-    if full.integrator() is None:              # a dict scene without one: Mitsuba's default
-        full = planned.source.load(planner.IntegratorChange(type="path"))
-    for scene in (full, plan):
-        w, h = scene.sensors()[0].film().crop_size()
-        scale = side / max(w, h)
-        set_resolution(scene, max(1, round(w * scale)), max(1, round(h * scale)))
-    full_a, t_full = timed_render(full, spp, 1, repeats=repeats)
-    plan_a, t_plan = timed_render(plan, spp, 21, repeats=repeats)
-    full_b, plan_b = render(full, spp, 11), render(plan, spp, 31)
+    # One loaded scene, rendered with its own integrator and with the planned one.
+    scene = planned.scene
+    full = planned.integrator(planner.IntegratorChange(type="path")) if scene.integrator() is None else None
+    plan = planned.integrator()
+    w, h = scene.sensors()[0].film().crop_size()
+    scale = side / max(w, h)
+    set_resolution(scene, max(1, round(w * scale)), max(1, round(h * scale)))
+    full_a, t_full = timed_render(scene, spp, 1, full, repeats=repeats)
+    plan_a, t_plan = timed_render(scene, spp, 21, plan, repeats=repeats)
+    full_b, plan_b = render(scene, spp, 11, full), render(scene, spp, 31, plan)
     mse = lambda a, b: float(np.mean((a - b) ** 2))      # noqa: E731
     return Comparison(
         reductions=", ".join(dropped),
@@ -137,10 +136,6 @@ def plot_ratios(measured: list[tuple[str, Comparison]], title: str):
 def run(ctx, section) -> None:
     import shadelab
     from ..scenes import list_scenes, mitsuba_message
-    try:
-        from shadelab import planner  # noqa: F401
-    except ImportError as e:
-        raise NotAvailable(f"shadelab.planner (issue 8) cannot be imported ({e})") from None
     side, spp = ctx.size(48, 128), ctx.size(16, 64)
 
     rows, measured, failures = [], [], []

@@ -1,0 +1,73 @@
+"""The planner as a stage after scene loading: plan a scene source, render it as planned.
+
+`plan_scene` reads the source (`source.Source`), switches to the variant its colour needs,
+loads the scene once (`shadelab.scenes.SceneSource.load`), inspects it and decides. The
+planned integrator is then loaded alone (`Planned.integrator`) and the loaded scene is
+rendered with it: the geometry is never loaded twice. `pilot_cost` times the full and each
+planned configuration on a small film.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from .. import scenes
+from ..errors import ShadelabError
+from .inspection import inspect_scene
+from .output import PILOT_MAX_SIDE, PILOT_SPP
+from .rules import IntegratorChange, Plan, choose_colour, decide
+from .source import Source
+
+
+@dataclass
+class Planned:
+    source: Source
+    plan: Plan
+    scene: object                      # the scene as written (loaded in plan.variant)
+
+    def integrator(self, change: IntegratorChange | None = None):
+        """The integrator to render ``scene`` with: the planned one (or ``change``'s), loaded
+        alone; None when the scene's own integrator is the plan."""
+        change = self.plan.change if change is None else change
+        return None if change is None else self.source.integrator(change)
+
+
+def plan_scene(spec: str, defines: dict | None = None, requested_variant: str | None = None) -> Planned:
+    """Inspect and plan a scene file; switches to the planned variant (and registers plugins)."""
+    import mitsuba as mi
+    import shadelab
+    from ..variant import DEFAULT_VARIANT
+    source = Source(spec, defines)
+    if mi.variant() is None:
+        shadelab.set_variant(requested_variant)
+    src = source.facts()
+    default = DEFAULT_VARIANT if mi.variant().startswith("llvm_") else mi.variant()
+    variant, _, _ = choose_colour(src, requested_variant, default)
+    if variant != mi.variant():
+        shadelab.set_variant(variant)
+    scene = source.load()
+    if not scene.sensors():
+        raise ShadelabError(f"{source.path} has no sensor: add a <sensor> to plan or render it")
+    facts = inspect_scene(scene, src, source.explicit(), requested_variant)
+    return Planned(source, decide(facts, default), scene)
+
+
+def pilot_cost(planned: Planned, spp: int = PILOT_SPP) -> list[tuple[str, float]]:
+    """Time per spp (ms) of the full configuration and after each reduction, on a small film.
+
+    Each configuration renders the one loaded scene with its integrator; each time is the
+    fastest of two renders after a compiling one (`shadelab.report.measure.best_times`).
+    """
+    from ..report.measure import best_times, render
+    scene = planned.scene
+    full = IntegratorChange(type="path") if scene.integrator() is None else None
+    configs = [("full", planned.integrator(full) if full else None)]
+    configs += [(name, planned.integrator(change)) for name, change in planned.plan.stages]
+    film = scene.sensors()[0].film()
+    w, h = film.crop_size()
+    scale = min(1.0, PILOT_MAX_SIDE / max(w, h))
+    scenes.set_resolution(scene, max(1, round(w * scale)), max(1, round(h * scale)))
+    try:
+        times = best_times([lambda i=i: render(scene, spp, 1, i) for _, i in configs], repeats=2)
+    finally:
+        scenes.set_resolution(scene, int(w), int(h))
+    return [(name, 1000.0 * t / spp) for (name, _), t in zip(configs, times)]
