@@ -219,7 +219,7 @@ class SceneSource:
                 tree = self.tree(fresh=self._dict_loaded)
                 self._dict_loaded = True
             try:
-                return mi.load_dict(tree)
+                return mi.load_dict(_without_empty_meshes(tree, self.path))
             except Exception as e:
                 raise ShadelabError(f"{self.path}: {mitsuba_message(e)}") from None
         if tree is None:
@@ -230,6 +230,16 @@ class SceneSource:
                                  **{k: str(v) for k, v in self.defines.items()})
         except Exception as e:
             raise ShadelabError(f"{self.path}: {mitsuba_message(e)}") from None
+
+
+def _without_empty_meshes(d: dict, path: str) -> dict:
+    """The scene dict without its meshes that have no faces (Mitsuba cannot render those: its
+    ray tracing gathers from their empty buffers), each named in a warning."""
+    import mitsuba as mi
+    empty = [k for k, v in d.items() if isinstance(v, mi.Mesh) and v.face_count() == 0]
+    for key in empty:
+        mi.Log(mi.LogLevel.Warn, f"{path}: mesh '{key}' has no faces: left out of the scene")
+    return {k: v for k, v in d.items() if k not in empty} if empty else d
 
 
 def load_scene(spec: str, defines: dict[str, str] | None = None):

@@ -380,3 +380,187 @@ def test_render_names_reductions_and_full_renders_as_written(tmp_path, capsys):
     assert "plan: direct only (path -> direct), no shadow rays" in capsys.readouterr().out
     assert cli.main(["render", data("sphere_env"), "-o", str(tmp_path / "f"), "--spp", "4", "--full"]) == 0
     assert "full (no plan)" in capsys.readouterr().out
+
+
+# --- summary names every change, a variant switch included ----------------------------------
+
+def test_variant_switch_is_named_in_the_summary_and_the_table():
+    polar = planner.decide(facts([sphere()], [POINT], source=planner.SourceFacts(polarising=("polarizer bsdf",))))
+    switch = "variant llvm_ad_rgb -> llvm_ad_spectral_polarized (polariser present: polarizer bsdf)"
+    assert planner.summary_suffix(polar).startswith("plan: " + switch + ", direct only")
+    assert switch in planner.format_table(polar)
+    # Asked for on the command line: kept, not a switch.
+    asked = planner.decide(facts([sphere()], [POINT], requested_variant="llvm_ad_spectral"))
+    assert asked.variant_switch is None and "kept: --variant llvm_ad_spectral" in planner.summary_suffix(asked)
+
+
+def test_render_of_a_spectral_scene_names_the_variant_switch(tmp_path, capsys, variant):
+    assert cli.main(["render", data("blackbody"), "-o", str(tmp_path / "b"), "--spp", "1", "--res", "8x8"]) == 0
+    out = capsys.readouterr().out
+    assert "llvm_ad_spectral" in out and "plan: variant llvm_ad_rgb -> llvm_ad_spectral (spectral inputs: " \
+        "blackbody 'intensity')" in out
+
+
+def test_polariser_scene_plans_the_polarised_variant(tmp_path, variant):
+    path = tmp_path / "polar.xml"
+    path.write_text('<scene version="3.0.0"><sensor type="perspective"><film type="hdrfilm">'
+                    '<integer name="width" value="8"/><integer name="height" value="8"/></film></sensor>'
+                    '<shape type="sphere"><bsdf type="polarizer"/></shape><emitter type="constant"/></scene>')
+    plan = planner.plan_scene(str(path)).plan
+    assert plan.variant == "llvm_ad_spectral_polarized"
+    assert "variant llvm_ad_rgb -> llvm_ad_spectral_polarized" in planner.summary_suffix(plan)
+
+
+# --- one rewrite and one scan for both scene forms ------------------------------------------
+
+def test_xml_and_dict_integrators_are_rewritten_alike():
+    import xml.etree.ElementTree as ET
+    from shadelab.planner import source
+    root = ET.fromstring('<scene><integrator type="fog"><float name="density" value="0"/>'
+                         '<integrator type="path"><integer name="max_depth" value="6"/>'
+                         '<boolean name="hide_emitters" value="true"/></integrator></integrator></scene>')
+    d = {"type": "scene", "fogged": {"type": "fog", "density": 0.0,
+                                     "inner": {"type": "path", "max_depth": 6, "hide_emitters": True}}}
+    change = planner.IntegratorChange(unwrap_fog=True, type="local", keep=("hide_emitters",),
+                                      set=(("shadows", False),))
+    assert source.written_parameters(source.integrators(root)) == ({"max_depth", "hide_emitters"}, {"density"})
+    assert source.written_parameters(source.integrators(d)) == ({"max_depth", "hide_emitters"}, {"density"})
+    xml_top = source.apply_change(source.integrators(root), change)
+    doc = source.integrators(d)
+    dict_top = source.apply_change(doc, change)
+    assert root.find("integrator") is xml_top and doc.root["fogged"] is dict_top
+    assert dict_top == {"type": "local", "hide_emitters": True, "shadows": False}
+    assert source.as_dict(xml_top) == {"type": "local", "hide_emitters": "true", "shadows": "false"}
+    assert d["fogged"]["type"] == "fog", "the scene's own dict is left as written"
+
+
+def test_planned_integrator_is_loaded_alone_with_the_scenes_parameters(tmp_path):
+    path = tmp_path / "p.xml"
+    path.write_text('<scene version="3.0.0"><default name="depth" value="5"/>'
+                    '<integrator type="path"><integer name="max_depth" value="$depth"/></integrator>'
+                    '<sensor type="perspective"/><shape type="sphere"/></scene>')
+    integrator = planner.Source(str(path), {"depth": "3"}).integrator(planner.IntegratorChange())
+    assert "max_depth = 3" in str(integrator)
+
+
+# --- the registry names plugins; fog says whether it changes anything ------------------------
+
+def test_type_of_names_shadelab_plugins_only():
+    import mitsuba as mi
+    import shadelab.plugins
+    fog = mi.load_dict({"type": "fog", "inner": {"type": "path"}})
+    assert shadelab.plugins.type_of(fog) == "fog" and shadelab.plugins.type_of(fog.nested) is None
+    assert shadelab.plugins.type_of(mi.load_dict({"type": "cosspot"})) == "cosspot"
+    assert planner.type_of(fog.nested) == "path" and planner.type_of(fog) == "fog"
+
+
+@pytest.mark.parametrize("params,changes", [({}, True), ({"s_f": 1.0, "s_b": 1.0}, False),
+                                            ({"mode": "exp", "density": 0.0}, False),
+                                            ({"mode": "exp2", "density": 0.5}, True)])
+def test_fog_says_whether_it_changes_the_image(params, changes):
+    import mitsuba as mi
+    fog = mi.load_dict({"type": "fog", "inner": {"type": "path"}, **params})
+    assert fog.changes_image() is changes
+
+
+# --- degenerate, NaN-vertex and empty meshes; planning cost ----------------------------------
+
+_ODD_MESHES = {
+    "degenerate": ("[[0, 0, 0], [1, 0, 0], [2, 0, 0], [3, 0, 0]]", "[[0, 1, 2], [1, 2, 3], [0, 0, 1]]"),
+    "nan_vertex": ("[[0, 0, 0], [1, 0, 0], [float('nan'), 1, 0], [0, 1, 0]]", "[[0, 1, 2], [0, 1, 3]]"),
+    "empty": ("np.zeros((0, 3))", "np.zeros((0, 3), int)"),
+}
+
+
+def _odd_mesh_scene(tmp_path, kind):
+    p, f = _ODD_MESHES[kind]
+    path = tmp_path / f"{kind}.py"
+    path.write_text(f'"""A {kind} mesh beside a sphere."""\n'
+                    'import mitsuba as mi\nimport numpy as np\nfrom shadelab import meshes\n\n'
+                    'def scene():\n'
+                    '    look = mi.ScalarTransform4f().look_at(origin=[0, 0, 4], target=[0, 0, 0], up=[0, 1, 0])\n'
+                    '    return {"type": "scene", "sensor": {"type": "perspective", "to_world": look,\n'
+                    '            "film": {"type": "hdrfilm", "width": 8, "height": 8}},\n'
+                    f'        "odd": meshes.make_mesh("odd", np.array({p}, float), np.array({f}), bsdf={{"type": "diffuse"}}),\n'
+                    '        "ball": {"type": "sphere", "center": [0, 0, -2], "bsdf": {"type": "diffuse"}},\n'
+                    '        "lamp": {"type": "point", "position": [2, 2, 3]}}\n')
+    return str(path)
+
+
+@pytest.mark.parametrize("kind", sorted(_ODD_MESHES))
+def test_degenerate_nan_and_empty_meshes_plan_and_render(kind, tmp_path, capsys):
+    path = _odd_mesh_scene(tmp_path, kind)
+    assert cli.main(["plan", path, "--no-pilot"]) == 0
+    assert cli.main(["render", path, "-o", str(tmp_path / kind), "--spp", "2"]) == 0
+    out = capsys.readouterr().out
+    assert "plan: " in out and os.path.exists(tmp_path / f"{kind}.exr")
+    # Nothing with area can block the lamp or light the ball: direct light, no shadow rays
+    # (the NaN mesh keeps one proper triangle, a one-sided plane in front of the ball).
+    assert "direct only" in out
+
+
+def test_mesh_analysis_of_degenerate_nan_and_empty_meshes():
+    flat = meshes.analyse_mesh(np.array([[0, 0, 0], [1, 0, 0], [2, 0, 0]], float), np.array([[0, 1, 2]]))
+    assert (flat.closed, flat.convex, flat.planar, flat.plane, flat.faces) == (False, False, True, None, 0)
+    empty = meshes.analyse_mesh(np.zeros((0, 3)), np.zeros((0, 3), int))
+    assert empty.planar and empty.faces == 0 and not empty.closed
+    p, f = _cube()
+    holed = p.copy()
+    holed[7] = np.nan
+    t = meshes.analyse_mesh(holed, f)
+    assert not t.closed and not t.convex, "a face Mitsuba drops leaves a hole"
+    assert not meshes.point_in_mesh([0, 0, 0], holed, f[:0])
+
+
+def test_mesh_analysis_is_cached_per_mesh(monkeypatch):
+    from shadelab.planner import inspection
+    calls = []
+    real = meshes.analyse_mesh
+    monkeypatch.setattr(meshes, "analyse_mesh", lambda *a, **kw: calls.append(1) or real(*a, **kw))
+    mesh = meshes.uv_sphere(7, normals=None, name="cached_ball")
+    first, _, _ = inspection.mesh_analysis(mesh)
+    again, _, _ = inspection.mesh_analysis(mesh)
+    assert again is first and len(calls) == 1 and first.closed and first.convex
+    moved = meshes.uv_sphere(7, normals=None, name="cached_ball", center=(1, 0, 0))
+    inspection.mesh_analysis(moved)
+    assert len(calls) == 2, "a mesh with other vertices is analysed again"
+
+
+def _ball_under_a_lamp(tmp_path, n_balls):
+    path = tmp_path / f"balls{n_balls}.py"
+    path.write_text('"""Tessellated balls under a point light."""\nfrom shadelab import meshes\n\n'
+                    'def scene():\n'
+                    '    d = {"type": "scene", "sensor": {"type": "perspective", "film": {"type": "hdrfilm",\n'
+                    '         "width": 8, "height": 8}}, "lamp": {"type": "point", "position": [0, 0, -3]}}\n'
+                    f'    for i in range({n_balls}):\n'
+                    '        d[f"ball{i}"] = meshes.uv_sphere(8, radius=0.3, center=(3 * i, 0, 5), normals=None,\n'
+                    '                                         bsdf={"type": "diffuse"}, name=f"ball{i}")\n'
+                    '    return d\n')
+    return str(path)
+
+
+def test_large_meshes_skip_the_topology_analysis_and_say_so(tmp_path, monkeypatch):
+    from shadelab.planner import inspection
+    one = _ball_under_a_lamp(tmp_path, 1)
+    analysed = planner.plan_scene(one).plan
+    assert analysed.golden()["interreflection"] == "none" and not analysed.skipped
+    assert analysed.reductions == ["transport", "shadows"]
+    monkeypatch.setattr(inspection, "MAX_TOPOLOGY_FACES", 100)
+    inspection._topology_cache.clear()
+    skipped = planner.plan_scene(one).plan
+    assert skipped.golden()["interreflection"] == "unbounded", "an unanalysed mesh may see itself"
+    assert skipped.skipped == ("closed/convex of mesh ball0 not analysed (224 faces, above 100): "
+                               "treated as open and non-convex",)
+    assert "skipped: closed/convex of mesh ball0 not analysed" in planner.format_table(skipped)
+
+
+def test_topology_is_not_analysed_where_it_cannot_change_the_plan(tmp_path, monkeypatch):
+    from shadelab.planner import inspection
+    calls = []
+    real = meshes.analyse_mesh
+    monkeypatch.setattr(meshes, "analyse_mesh", lambda *a, **kw: calls.append(kw.get("topology", True)) or real(*a, **kw))
+    inspection._topology_cache.clear()
+    plan = planner.plan_scene(_ball_under_a_lamp(tmp_path, 3)).plan
+    assert True not in calls, "three balls light each other whatever their shape"
+    assert plan.golden()["interreflection"] == "unbounded" and plan.golden()["shadows"] == "traced"
+    assert any("3 mesh(es) not analysed" in s and "cannot change the plan" in s for s in plan.skipped)

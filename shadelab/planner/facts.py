@@ -28,6 +28,7 @@ class ShapeFacts:
     plane: tuple | None = None         # (point, normal) of a planar shape
     bbox: tuple = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
     faces: int = 0
+    empty: bool = False                # covers nothing: a mesh without a face of any area
 
     @property
     def opaque(self) -> bool:

@@ -219,6 +219,7 @@ def _cheap_shape_facts(shape, index: int, black: bool) -> tuple[ShapeFacts, tupl
     elif shape.is_mesh():
         top, p, f = mesh_analysis(shape, topology=False)
         facts.faces, facts.planar, facts.plane = top.faces, top.planar, top.plane
+        facts.empty = top.faces == 0
         mesh = (p, f)
     elif kind == "disk":
         facts.planar = True

@@ -137,7 +137,7 @@ def light_edges(shapes: list[ShapeFacts], self_edges: bool = True):
     A generator: the planner needs one edge to know that there is interreflection, and a
     scene of hundreds of shapes has its first edge among its first pairs.
     """
-    nodes = [s for s in shapes if not s.black]
+    nodes = [s for s in shapes if not (s.black or s.empty)]
     for a in nodes:
         for b in nodes:
             if a is b:
@@ -169,13 +169,14 @@ def topology_matters(shapes: list[ShapeFacts]) -> bool:
     shape other than the receiver and the light's own shape can always block it. The
     planner skips the mesh analysis exactly when neither can change the answer.
     """
-    if len(shapes) <= 2:
+    if len([s for s in shapes if not s.empty]) <= 2:
         return True
     return next(light_edges(shapes, self_edges=False), None) is None
 
 
 def shadows_needed(shapes: list[ShapeFacts], emitters: list[EmitterFacts]) -> tuple[bool, str]:
     """Can some shape block some light from some receiving surface?"""
+    shapes = [s for s in shapes if not s.empty]       # what covers nothing blocks nothing
     receivers = [s for s in shapes if not s.black]
     by_id = {s.id: s for s in shapes}
     for r in receivers:
@@ -259,7 +260,7 @@ def _interreflection(facts: SceneFacts, example) -> Decision:
     if example:
         return Decision("interreflection", True, "unbounded",
                         f"{' -> '.join(example)}: surfaces light each other without end{inside}")
-    what = ("no surface reflects light" if all(s.black for s in facts.shapes) else
+    what = ("no surface reflects light" if all(s.black or s.empty for s in facts.shapes) else
             "no surface can send light to another (one convex or planar object)")
     return Decision("interreflection", False, "none", what + inside)
 
