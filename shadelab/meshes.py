@@ -291,12 +291,14 @@ def analyse_mesh(positions: np.ndarray, faces: np.ndarray, tol: float = PLANE_TO
     planner does where they cannot change its plan, or for meshes above its size limit.
     """
     p = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
-    f = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
-    if len(f) and (f.min() < 0 or f.max() >= len(p)):
+    f = np.asarray(faces).reshape(-1, 3)      # Mitsuba's uint32 indices, not copied
+    if not np.issubdtype(f.dtype, np.integer):
+        f = f.astype(np.int64)
+    if len(f) and ((f.dtype.kind == "i" and f.min() < 0) or f.max() >= len(p)):
         f = f[np.all((f >= 0) & (f < len(p)), axis=1)]
-    finite = np.all(np.isfinite(p), axis=1)
     holes = False
-    if not np.all(finite):
+    if not np.isfinite(p).all():              # the whole-array test first: rows only when needed
+        finite = np.all(np.isfinite(p), axis=1)
         good = np.all(finite[f], axis=1)
         holes, f = not np.all(good), f[good]
     if len(f) == 0:

@@ -564,3 +564,18 @@ def test_topology_is_not_analysed_where_it_cannot_change_the_plan(tmp_path, monk
     assert True not in calls, "three balls light each other whatever their shape"
     assert plan.golden()["interreflection"] == "unbounded" and plan.golden()["shadows"] == "traced"
     assert any("3 mesh(es) not analysed" in s and "cannot change the plan" in s for s in plan.skipped)
+
+
+def test_probe_stops_when_the_other_shapes_cannot_change_the_plan(tmp_path):
+    from shadelab.planner import inspection
+    n = inspection.FIRST_SHAPES + 6
+    path = tmp_path / "many.py"
+    path.write_text('"""Many balls in a row."""\n\ndef scene():\n'
+                    '    d = {"type": "scene", "sensor": {"type": "perspective", "film": {"type": "hdrfilm",\n'
+                    '         "width": 8, "height": 8}}, "lamp": {"type": "point", "position": [0, 3, 0]}}\n'
+                    f'    for i in range({n}):\n'
+                    '        d[f"ball{i}"] = {"type": "sphere", "center": [3 * i, 0, 5], "radius": 0.5}\n'
+                    '    return d\n')
+    plan = planner.plan_scene(str(path)).plan
+    assert plan.golden()["interreflection"] == "unbounded" and plan.golden()["shadows"] == "traced"
+    assert any(s.startswith("BSDF probe and planarity of 6 shape(s) skipped") for s in plan.skipped)

@@ -52,8 +52,7 @@ take, ``shadows=true`` on a scene where no shadow ray can hit anything) are name
 """
 from .facts import (EFFECTS, INTEGRATOR_TYPES, PLANNED_TYPES, UNBOUNDED, EmitterFacts,  # noqa: F401
                     IntegratorFacts, SceneFacts, ShapeFacts, SourceFacts)
-from .inspection import (MAX_TOPOLOGY_FACES, bsdf_is_black, bsdfs_black, inspect_scene,  # noqa: F401
-                         integrator_facts, type_of)
+from .inspection import MAX_TOPOLOGY_FACES, bsdfs_black, inspect_scene, integrator_facts, type_of  # noqa: F401
 from .output import PILOT_MAX_SIDE, PILOT_SPP, changes, format_table, summary_suffix  # noqa: F401
 from .rules import (Decision, IntegratorChange, Plan, choose_colour, decide,  # noqa: F401
                     explicit_changes, interreflection, light_edges, shadows_needed,

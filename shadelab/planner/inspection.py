@@ -4,11 +4,13 @@ What costs time is done once per scene in whole arrays, and only where it can ch
 plan: every BSDF is probed in one Dr.Jit kernel (a virtual call over the scene's
 ``BSDFPtr`` array), and the closed/convex analysis of meshes (`shadelab.meshes`) runs only
 when `rules.topology_matters` says it can change a decision, for meshes up to
-`MAX_TOPOLOGY_FACES`, with results cached per mesh. What is skipped is named, with its
-reason, in ``SceneFacts.skipped`` and so in the plan.
+`MAX_TOPOLOGY_FACES`, with results cached per mesh; in a scene of many shapes the probe and
+the planarity test stop as soon as the rest cannot change the plan. What is skipped is
+named, with its reason, in ``SceneFacts.skipped`` and so in the plan.
 """
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import re
 from collections import OrderedDict
@@ -24,6 +26,9 @@ from .rules import topology_matters
 # mesh treated as open and non-convex (the answer that drops nothing).
 MAX_TOPOLOGY_FACES = 200_000
 PROBE_SAMPLES = 256        # BSDF samples per shape that prove it black
+# Shapes probed before the planner asks whether the others can still change its plan: the
+# probe's kernel grows with the number of BSDFs (about 1 ms each to trace and compile).
+FIRST_SHAPES = 64
 _CACHE_SIZE = 4096
 _topology_cache: OrderedDict = OrderedDict()
 _MITSUBA_CLASSES = {"PathIntegrator": "path", "VolumetricPathIntegrator": "volpath",
@@ -119,9 +124,9 @@ def _weights_black(weight) -> np.ndarray:
     return np.nan_to_num(np.array(weight)) <= 0.0
 
 
-def bsdfs_black(scene, n: int = PROBE_SAMPLES, seed: int = 7) -> list[bool]:
-    """Per shape of ``scene``: True when sampling its BSDF at random points, sides and
-    directions never returns a weight.
+def bsdfs_black(scene, indices=None, n: int = PROBE_SAMPLES, seed: int = 7) -> list[bool]:
+    """Per shape of ``scene`` (or per shape index in ``indices``): True when sampling its BSDF
+    at random points, sides and directions never returns a weight.
 
     A probe rather than a rule per plugin: it works for every BSDF, textured or not (Mitsuba
     gives area-light shapes a black diffuse BSDF, which must not count as a reflector). All
@@ -129,31 +134,23 @@ def bsdfs_black(scene, n: int = PROBE_SAMPLES, seed: int = 7) -> list[bool]:
     """
     import drjit as dr
     import mitsuba as mi
-    shapes = scene.shapes()
-    if not shapes:
+    every = scene.shapes()
+    indices = list(range(len(every))) if indices is None else list(indices)
+    if not indices:
         return []
-    if mi.variant().startswith("scalar"):
-        return [bsdf_is_black(s.bsdf(), seed=seed) for s in shapes]
     rng = np.random.default_rng(seed)
+    if mi.variant().startswith("scalar"):
+        # Scalar variants take one sample per call: probe a few, one by one.
+        rows = rng.random((64, 6))
+        return [all(_scalar_probe_is_black(every[i].bsdf(), row) for row in rows) for i in indices]
+    shapes = indices
     u = np.tile(rng.random((6, n)), (1, len(shapes)))
-    bsdf = dr.gather(mi.BSDFPtr, scene.shapes_dr().bsdf(), mi.UInt32(np.repeat(np.arange(len(shapes)), n)))
+    bsdf = dr.gather(mi.BSDFPtr, scene.shapes_dr().bsdf(), mi.UInt32(np.repeat(np.asarray(indices), n)))
     si = _probe_interaction(u, n * len(shapes))
     _, weight = bsdf.sample(mi.BSDFContext(), si, mi.Float(u[5]), mi.Point2f(u[4], u[5]), True)
     black = _weights_black(weight)             # (channels, lanes): lanes run last
     black = np.all(black.reshape(-1, len(shapes) * n), axis=0).reshape(len(shapes), n)
     return [bool(np.all(row)) for row in black]
-
-
-def bsdf_is_black(bsdf, n: int = 512, seed: int = 7) -> bool:
-    """`bsdfs_black` for one BSDF (one sample at a time in scalar variants)."""
-    import mitsuba as mi
-    rng = np.random.default_rng(seed)
-    if not mi.variant().startswith("scalar"):
-        u = rng.random((6, n))
-        si = _probe_interaction(u, n)
-        _, weight = bsdf.sample(mi.BSDFContext(), si, mi.Float(u[5]), mi.Point2f(u[4], u[5]))
-        return bool(np.all(_weights_black(weight)))
-    return all(_scalar_probe_is_black(bsdf, row) for row in rng.random((64, 6)))
 
 
 def _scalar_probe_is_black(bsdf, u) -> bool:
@@ -204,30 +201,36 @@ def mesh_analysis(shape, topology: bool = True) -> tuple[meshes.Topology, np.nda
     return found, p, f
 
 
-def _cheap_shape_facts(shape, index: int, black: bool) -> tuple[ShapeFacts, tuple | None]:
-    """Facts that cost little (bbox, BSDF lobes, planarity of a mesh) and the mesh arrays."""
+def _basic_facts(shape, index: int) -> ShapeFacts:
+    """What costs nothing: kind, bbox, BSDF lobes, a sphere's shape, a disk's plane."""
     import mitsuba as mi
     b = shape.bbox()
     lo, hi = np.array(b.min, dtype=np.float64).ravel(), np.array(b.max, dtype=np.float64).ravel()
     kind = shape.class_name().lower()
     lobes, two_sided = _bsdf_lobes(shape.bsdf())
     facts = ShapeFacts(shape.id() or f"{kind}#{index}", kind, lobes=lobes, two_sided=two_sided,
-                       black=black, emitter=shape.emitter() is not None, bbox=(tuple(lo), tuple(hi)))
-    mesh = None
+                       emitter=shape.emitter() is not None, bbox=(tuple(lo), tuple(hi)),
+                       faces=shape.face_count() if shape.is_mesh() else 0)
     if kind == "sphere":
         facts.closed = facts.convex = True
-    elif shape.is_mesh():
-        top, p, f = mesh_analysis(shape, topology=False)
-        facts.faces, facts.planar, facts.plane = top.faces, top.planar, top.plane
-        facts.empty = top.faces == 0
-        mesh = (p, f)
     elif kind == "disk":
         facts.planar = True
         ps = shape.sample_position(0.0, mi.Point2f(0.5, 0.5))
         point, normal = np.array(ps.p).ravel(), np.array(ps.n).ravel()
         if np.all(np.isfinite(point)) and np.all(np.isfinite(normal)):
             facts.plane = (tuple(point), tuple(normal))
-    return facts, mesh
+    return facts
+
+
+def _reflection_facts(scene, shapes, facts, indices) -> None:
+    """Fill in which of the shapes at ``indices`` are black (one probe kernel) and, for meshes,
+    planar (with their plane) or empty."""
+    for i, black in zip(indices, bsdfs_black(scene, indices)):
+        facts[i].black = black
+        if shapes[i].is_mesh():
+            top, _, _ = mesh_analysis(shapes[i], topology=False)
+            facts[i].faces, facts[i].planar, facts[i].plane = top.faces, top.planar, top.plane
+            facts[i].empty = top.faces == 0
 
 
 def _inside(facts: ShapeFacts, camera: np.ndarray) -> bool:
@@ -236,21 +239,39 @@ def _inside(facts: ShapeFacts, camera: np.ndarray) -> bool:
 
 
 def _shape_facts(scene, camera: np.ndarray) -> tuple[list, str | None, tuple]:
-    """(shape facts, id of a closed opaque shape around the camera, skipped analyses)."""
+    """(shape facts, id of a closed opaque shape around the camera, skipped analyses).
+
+    1. Every shape's basic facts. 2. Which shapes reflect (the BSDF probe) and which meshes
+    are planar, first for the lights' shapes, the shapes with a delta lobe and up to
+    `FIRST_SHAPES` others; the rest only if `rules.topology_matters` on what is known so far
+    (the rest counted out) says they can change the plan, else they are assumed to reflect
+    and not to be planar (the answers that drop nothing). 3. Closed and convex of meshes
+    where they matter (and of a mesh whose bounding box holds the camera).
+    """
     shapes = scene.shapes()
-    black = bsdfs_black(scene)
-    cheap = [_cheap_shape_facts(s, i, black[i]) for i, s in enumerate(shapes)]
-    facts = [c[0] for c in cheap]
+    facts = [_basic_facts(s, i) for i, s in enumerate(shapes)]
+    order = sorted(range(len(shapes)), key=lambda i: not (facts[i].emitter or "delta" in facts[i].lobes))
+    first, rest = order[:FIRST_SHAPES], order[FIRST_SHAPES:]
+    _reflection_facts(scene, shapes, facts, first)
+    skipped = []
+    if rest:
+        known = set(first)
+        counted_out = [f if i in known else dataclasses.replace(f, black=True) for i, f in enumerate(facts)]
+        if topology_matters(counted_out):
+            _reflection_facts(scene, shapes, facts, rest)
+        else:
+            skipped.append(f"BSDF probe and planarity of {len(rest)} shape(s) skipped: shapes that light "
+                           f"each other among three or more are known from the first {len(first)}, so "
+                           "they cannot change the plan (assumed to reflect, not planar)")
     matters = topology_matters(facts)
-    skipped, unneeded = [], 0
-    inside = None
-    for shape, (sf, mesh) in zip(shapes, cheap):
+    unneeded, inside = 0, None
+    for shape, sf in zip(shapes, facts):
         if sf.kind == "sphere":
             centre, radius = np.mean(sf.bbox, axis=0), float(np.max(np.subtract(sf.bbox[1], sf.bbox[0]))) / 2
             if inside is None and sf.opaque and np.linalg.norm(camera - centre) < radius:
                 inside = sf.id
             continue
-        if mesh is None or sf.planar:
+        if not shape.is_mesh() or sf.planar:
             continue
         around = _inside(sf, camera)
         if not (matters or around):

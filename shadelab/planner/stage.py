@@ -8,6 +8,7 @@ planned configuration on a small film.
 """
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 from .. import scenes
@@ -23,6 +24,8 @@ class Planned:
     source: Source
     plan: Plan
     scene: object                      # the scene as written (loaded in plan.variant)
+    load_seconds: float = 0.0          # loading the scene (not the planner's cost)
+    plan_seconds: float = 0.0          # everything else: reading the source, inspecting, deciding
 
     def integrator(self, change: IntegratorChange | None = None):
         """The integrator to render ``scene`` with: the planned one (or ``change``'s), loaded
@@ -36,6 +39,7 @@ def plan_scene(spec: str, defines: dict | None = None, requested_variant: str | 
     import mitsuba as mi
     import shadelab
     from ..variant import DEFAULT_VARIANT
+    start = time.perf_counter()
     source = Source(spec, defines)
     if mi.variant() is None:
         shadelab.set_variant(requested_variant)
@@ -44,11 +48,15 @@ def plan_scene(spec: str, defines: dict | None = None, requested_variant: str | 
     variant, _, _ = choose_colour(src, requested_variant, default)
     if variant != mi.variant():
         shadelab.set_variant(variant)
+    loading = time.perf_counter()
     scene = source.load()
+    loaded = time.perf_counter()
     if not scene.sensors():
         raise ShadelabError(f"{source.path} has no sensor: add a <sensor> to plan or render it")
     facts = inspect_scene(scene, src, source.explicit(), requested_variant)
-    return Planned(source, decide(facts, default), scene)
+    plan = decide(facts, default)
+    end = time.perf_counter()
+    return Planned(source, plan, scene, loaded - loading, (loading - start) + (end - loaded))
 
 
 def pilot_cost(planned: Planned, spp: int = PILOT_SPP) -> list[tuple[str, float]]:
