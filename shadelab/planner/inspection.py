@@ -111,7 +111,7 @@ def _probe_interaction(u, n):
     si.sh_frame = mi.Frame3f(mi.Vector3f(0, 0, 1))
     si.n = mi.Normal3f(0, 0, 1)
     cos = 1.0 - u[2] * 2.0                   # both sides: two-sided and transmissive BSDFs
-    sin = np.sqrt(np.maximum(0.0, 1 - cos ** 2))
+    sin = np.sqrt(np.maximum(0.0, (1.0 - cos) * (1.0 + cos)))
     si.wi = mi.Vector3f(sin * np.cos(2 * np.pi * u[3]), sin * np.sin(2 * np.pi * u[3]), cos)
     if mi.is_spectral:
         si.wavelengths, _ = mi.sample_rgb_spectrum(mi.Float(u[4]))
@@ -143,13 +143,12 @@ def bsdfs_black(scene, indices=None, n: int = PROBE_SAMPLES, seed: int = 7) -> l
         # Scalar variants take one sample per call: probe a few, one by one.
         rows = rng.random((64, 6))
         return [all(_scalar_probe_is_black(every[i].bsdf(), row) for row in rows) for i in indices]
-    shapes = indices
-    u = np.tile(rng.random((6, n)), (1, len(shapes)))
+    u = np.tile(rng.random((6, n)), (1, len(indices)))
     bsdf = dr.gather(mi.BSDFPtr, scene.shapes_dr().bsdf(), mi.UInt32(np.repeat(np.asarray(indices), n)))
-    si = _probe_interaction(u, n * len(shapes))
+    si = _probe_interaction(u, n * len(indices))
     _, weight = bsdf.sample(mi.BSDFContext(), si, mi.Float(u[5]), mi.Point2f(u[4], u[5]), True)
     black = _weights_black(weight)             # (channels, lanes): lanes run last
-    black = np.all(black.reshape(-1, len(shapes) * n), axis=0).reshape(len(shapes), n)
+    black = np.all(black.reshape(-1, len(indices) * n), axis=0).reshape(len(indices), n)
     return [bool(np.all(row)) for row in black]
 
 
@@ -161,7 +160,7 @@ def _scalar_probe_is_black(bsdf, u) -> bool:
     si.sh_frame = mi.Frame3f(mi.Vector3f(0, 0, 1))
     si.n = mi.Normal3f(0, 0, 1)
     cos = 1.0 - u[2] * 2.0
-    sin = float(np.sqrt(max(0.0, 1 - cos ** 2)))
+    sin = float(np.sqrt(max(0.0, (1.0 - cos) * (1.0 + cos))))
     si.wi = mi.Vector3f(sin * np.cos(2 * np.pi * u[3]), sin * np.sin(2 * np.pi * u[3]), cos)
     if mi.is_spectral:
         si.wavelengths, _ = mi.sample_rgb_spectrum(float(u[4]))
