@@ -192,15 +192,19 @@ def picture(name: str, layer: np.ndarray) -> np.ndarray:
     return layer
 
 
+def output_suffixes() -> list[str]:
+    """What write_gbuffer appends to its path: PATH.exr, PATH_gbuffer.exr, PATH_depth.png, ..."""
+    return [".exr", ".png", "_gbuffer.exr"] + [f"_{n}{e}" for n in PICTURE_LAYERS for e in (".exr", ".png")]
+
+
 def write_gbuffer(path: str, layers: dict) -> list[str]:
     """Write the final image (PATH.exr + .png), every layer into one multi-layer EXR
     (PATH_gbuffer.exr) and pictures of the diffuse, normal and depth layers
-    (PATH_<layer>.png and .exr). Returns the paths written."""
-    from .imageio import output_stem, write_image, write_layers
+    (PATH_<layer>.png and .exr), all in one commit: every file or none. Returns the paths."""
+    from .imageio import commit, image_writers, layers_writer, output_stem
 
     stem = output_stem(path)
-    written = list(write_image(stem, layers["image"]))
-    written.append(write_layers(stem + "_gbuffer", layers))
+    writers = image_writers(stem, layers["image"]) + [layers_writer(stem + "_gbuffer", layers)]
     for name in PICTURE_LAYERS:
-        written += write_image(f"{stem}_{name}", picture(name, layers[name]))
-    return written
+        writers += image_writers(f"{stem}_{name}", picture(name, layers[name]))
+    return commit(writers)

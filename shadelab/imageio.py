@@ -1,17 +1,79 @@
-"""Writing renders: linear float32 EXR plus a tone-mapped sRGB PNG, each written atomically.
+"""Writing renders: linear float32 EXR plus a tone-mapped sRGB PNG, committed as a unit.
 
-Both files go through ``mi.Bitmap`` (Mitsuba's own OpenEXR/PNG writers), first to a
-temporary file in the destination folder, then renamed, so an interrupted or failed
-render never leaves a half-written image behind.
+Every file goes through ``mi.Bitmap`` (Mitsuba's own OpenEXR/PNG writers), first to a
+temporary file in the destination folder, created with the user's umask. Once every
+temporary of a render is written they are renamed in one commit, during which SIGINT and
+SIGTERM are deferred, and a rename that fails rolls the commit back, so the outputs of one
+render appear together or not at all, and no temporary file is left behind.
+
+Interrupts: inside :func:`interrupts_raise` SIGINT and SIGTERM both raise
+:class:`Interrupted`, which carries the signal and the files that were committed.
+
+Test hook: with ``SHADELAB_TEST_PAUSE_AT=<point>`` in the environment the writer prints
+``shadelab-test-pause <point>`` on stdout and sleeps (up to SHADELAB_TEST_PAUSE_S seconds,
+default 30) at that point, so that a test can send a signal at a known moment of the
+write. Points: ``before-write``, ``exr-written`` (the first temporary is written),
+``temps-written`` (all temporaries, nothing renamed), ``first-renamed`` (inside the
+commit, signals deferred) and ``committed``.
 """
 from __future__ import annotations
 
+import contextlib
 import os
-import tempfile
+import secrets
+import signal
+import threading
+import time
 
 import numpy as np
 
 from .errors import ShadelabError
+
+PAUSE_ENV = "SHADELAB_TEST_PAUSE_AT"
+TEMP_PREFIX = ".shadelab-"
+_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+_pending: list[int] = []          # signals received while a commit defers them
+
+
+class Interrupted(KeyboardInterrupt):
+    """SIGINT or SIGTERM; ``written``: the output files committed before it arrived."""
+
+    def __init__(self, signum: int = signal.SIGINT, written=()):
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+        self.written = list(written)
+
+
+def test_pause(point: str) -> None:
+    """Test hook (see the module docstring); a no-op unless SHADELAB_TEST_PAUSE_AT names point."""
+    if os.environ.get(PAUSE_ENV) != point:
+        return
+    print(f"shadelab-test-pause {point}", flush=True)
+    end = time.monotonic() + float(os.environ.get("SHADELAB_TEST_PAUSE_S", "30"))
+    while time.monotonic() < end and not _pending:   # a deferred signal ends the pause
+        time.sleep(0.02)
+
+
+def _on_main_thread() -> bool:
+    return threading.current_thread() is threading.main_thread()
+
+
+@contextlib.contextmanager
+def interrupts_raise():
+    """SIGINT and SIGTERM raise Interrupted (so that cleanup runs for both) inside the block."""
+    if not _on_main_thread():
+        yield
+        return
+
+    def handler(signum, frame):
+        raise Interrupted(signum)
+
+    saved = {s: signal.signal(s, handler) for s in _SIGNALS}
+    try:
+        yield
+    finally:
+        for s, h in saved.items():
+            signal.signal(s, h)
 
 
 def output_stem(path: str) -> str:
@@ -20,33 +82,112 @@ def output_stem(path: str) -> str:
     return root if ext.lower() in (".exr", ".png") else path
 
 
-def check_writable(stem: str) -> None:
-    """Fail before rendering, not after, when the output folder cannot be written."""
+def output_in_folder(path: str, name: str) -> str:
+    """An output path that is a folder (existing, or written with a trailing /) gets the
+    file name ``name`` inside it: ``-o renders/`` writes renders/<name>.exr."""
+    if path.endswith(("/", os.sep)) or os.path.isdir(path):
+        return os.path.join(path, name)
+    return path
+
+
+def check_writable(stem: str, extensions=(".exr", ".png")) -> None:
+    """Fail before rendering, not after, when the outputs cannot be written."""
     folder = os.path.dirname(os.path.abspath(stem))
     try:
         os.makedirs(folder, exist_ok=True)
     except OSError as e:
         raise ShadelabError(f"cannot create output folder {folder}: {e.strerror}; "
                             "choose another path with -o") from None
-    if not os.access(folder, os.W_OK):
+    if not os.path.isdir(folder):
+        raise ShadelabError(f"output folder {folder} is not a folder; choose another path with -o")
+    if not os.access(folder, os.W_OK | os.X_OK):
         raise ShadelabError(f"output folder {folder} is not writable; choose another path with -o")
-    for ext in (".exr", ".png"):
+    for ext in extensions:
         if os.path.isdir(stem + ext):
             raise ShadelabError(f"output path {stem + ext} is a folder; choose another path with -o")
 
 
-def _atomic_write(bitmap, path: str) -> None:
+def _new_temp(path: str) -> str:
+    """An empty hidden file next to ``path`` with its extension, created with the umask
+    (mkstemp would create it -rw------- whatever the umask)."""
     folder = os.path.dirname(os.path.abspath(path))
     ext = os.path.splitext(path)[1]
-    fd, tmp = tempfile.mkstemp(prefix=".shadelab-", suffix=ext, dir=folder)
-    os.close(fd)
+    while True:
+        tmp = os.path.join(folder, f"{TEMP_PREFIX}{secrets.token_hex(6)}{ext}")
+        try:
+            os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
+            return tmp
+        except FileExistsError:
+            continue
+
+
+def _remove(paths) -> None:
+    for p in paths:
+        with contextlib.suppress(FileNotFoundError):
+            os.remove(p)
+
+
+def _rename_all(temps: list[tuple[str, str]]) -> None:
+    """Rename every temporary onto its target; on any failure undo the renames done and
+    put back the files they replaced."""
+    done, backups = [], []
     try:
-        bitmap.write(tmp)
-        os.replace(tmp, path)
-    except Exception:
-        if os.path.exists(tmp):
-            os.remove(tmp)
+        for tmp, path in temps:
+            if os.path.lexists(path):
+                backup = _new_temp(path)
+                os.replace(path, backup)
+                backups.append((backup, path))
+            os.replace(tmp, path)
+            done.append(path)
+            if len(done) == 1:
+                test_pause("first-renamed")
+    except BaseException:
+        _remove(done)
+        for backup, path in backups:
+            os.replace(backup, path)
+        _remove(tmp for tmp, _ in temps)
         raise
+    _remove(b for b, _ in backups)
+
+
+def commit(writers) -> list[str]:
+    """Write every file of one render, all or none: ``writers`` is a list of
+    (path, write(temporary path)). Returns the paths written.
+
+    Temporaries first (removed again on any exception, KeyboardInterrupt included); then
+    the renames, with SIGINT/SIGTERM deferred until they are done. A signal that arrived
+    meanwhile is raised afterwards as Interrupted naming the files written.
+    """
+    writers = list(writers)
+    for path, _ in writers:
+        check_writable(output_stem(path), ())
+    test_pause("before-write")
+    temps = []
+    try:
+        for path, write in writers:
+            temps.append((_new_temp(path), path))
+            write(temps[-1][0])
+            if len(temps) == 1:
+                test_pause("exr-written")
+        test_pause("temps-written")
+    except BaseException:
+        _remove(tmp for tmp, _ in temps)
+        raise
+    paths = [path for path, _ in writers]
+    deferring = _on_main_thread()
+    saved = {s: signal.signal(s, lambda signum, frame: _pending.append(signum))
+             for s in _SIGNALS} if deferring else {}
+    try:
+        _rename_all(temps)
+    finally:
+        for s, h in saved.items():
+            signal.signal(s, h)
+    if _pending:
+        signum = _pending[0]
+        _pending.clear()
+        raise Interrupted(signum, paths)
+    test_pause("committed")
+    return paths
 
 
 def to_srgb8(linear: np.ndarray) -> np.ndarray:
@@ -56,11 +197,12 @@ def to_srgb8(linear: np.ndarray) -> np.ndarray:
     return np.array(bmp.convert(mi.Bitmap.PixelFormat.RGB, mi.Struct.Type.UInt8, srgb_gamma=True))
 
 
-def write_image(path: str, image: np.ndarray) -> tuple[str, str]:
-    """Write ``image`` (H x W x 3, linear) as PATH.exr (float32) and PATH.png (sRGB 8 bit).
+def _bitmap_writer(path: str, make_bitmap):
+    return path, lambda tmp: make_bitmap().write(tmp)
 
-    PATH may carry an .exr/.png extension or none. Returns the two paths written.
-    """
+
+def image_writers(path: str, image: np.ndarray) -> list:
+    """The writers (see :func:`commit`) of PATH.exr (float32) and PATH.png (sRGB 8 bit)."""
     import mitsuba as mi
 
     image = np.asarray(image, dtype=np.float32)
@@ -70,23 +212,24 @@ def write_image(path: str, image: np.ndarray) -> tuple[str, str]:
         image = np.repeat(image, 3, axis=2)
     image = np.ascontiguousarray(image[..., :3])
     stem = output_stem(path)
-    check_writable(stem)
-    exr, png = stem + ".exr", stem + ".png"
-    _atomic_write(mi.Bitmap(image, mi.Bitmap.PixelFormat.RGB), exr)
-    _atomic_write(mi.Bitmap(to_srgb8(image), mi.Bitmap.PixelFormat.RGB), png)
-    return exr, png
+    return [_bitmap_writer(stem + ".exr", lambda: mi.Bitmap(image, mi.Bitmap.PixelFormat.RGB)),
+            _bitmap_writer(stem + ".png", lambda: mi.Bitmap(to_srgb8(image), mi.Bitmap.PixelFormat.RGB))]
 
 
-def write_layers(path: str, layers: dict[str, np.ndarray]) -> str:
-    """Write several named float layers into one multi-layer EXR (atomically).
+def write_image(path: str, image: np.ndarray) -> tuple[str, str]:
+    """Write ``image`` (H x W x 3, linear) as PATH.exr (float32) and PATH.png (sRGB 8 bit),
+    both or neither. PATH may carry an .exr/.png extension or none. Returns the two paths."""
+    return tuple(commit(image_writers(path, image)))
+
+
+def layers_writer(path: str, layers: dict[str, np.ndarray]):
+    """The writer (see :func:`commit`) of several named float layers in one multi-layer EXR.
 
     Channel names follow the OpenEXR convention ``layer.R``; single-channel layers are
     written as ``layer.Y``.
     """
     import mitsuba as mi
 
-    stem = output_stem(path)
-    check_writable(stem)
     arrays, names = [], []
     for name, data in layers.items():
         data = np.asarray(data, dtype=np.float32)
@@ -97,9 +240,13 @@ def write_layers(path: str, layers: dict[str, np.ndarray]) -> str:
         arrays.append(data)
         names += [f"{name}.{c}" for c in suffixes]
     stacked = np.ascontiguousarray(np.concatenate(arrays, axis=2))
-    bmp = mi.Bitmap(stacked, mi.Bitmap.PixelFormat.MultiChannel, names)
-    _atomic_write(bmp, stem + ".exr")
-    return stem + ".exr"
+    return _bitmap_writer(output_stem(path) + ".exr",
+                          lambda: mi.Bitmap(stacked, mi.Bitmap.PixelFormat.MultiChannel, names))
+
+
+def write_layers(path: str, layers: dict[str, np.ndarray]) -> str:
+    """Write several named float layers into one multi-layer EXR (atomically)."""
+    return commit([layers_writer(path, layers)])[0]
 
 
 def read_exr(path: str) -> np.ndarray:

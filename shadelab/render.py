@@ -44,8 +44,9 @@ def render(scene, spp: int | None = None, seed: int = 0, pass_spp: int = 16,
     accum, bar = None, None
     start = time.perf_counter()
     for i, n in enumerate(passes):
-        # Seeds far apart: Mitsuba derives each pixel's stream from (seed, pixel index).
-        img = mi.render(scene, spp=n, seed=seed * 1_000_003 + i, sensor=sensor)
+        # Seeds far apart: Mitsuba derives each pixel's stream from (seed, pixel index);
+        # modulo 2^32, since mi.render takes a uint32 seed.
+        img = mi.render(scene, spp=n, seed=(seed * 1_000_003 + i) % 2**32, sensor=sensor)
         dr.eval(img)
         img = np.array(img, dtype=np.float64) * n
         accum = img if accum is None else accum + img

@@ -1,7 +1,19 @@
-"""Arguments shared by the commands that load a scene (render, plan, ...)."""
+"""Arguments shared by the commands that load a scene (render, plan, ...).
+
+Every value is checked here, before a scene is loaded: argparse ``type=`` functions give
+a one-line usage error (exit status 2) naming the option and the allowed values.
+"""
 from __future__ import annotations
 
+import argparse
+import os
+
 from ..errors import ShadelabError
+
+SEED_MAX = 2**32 - 1          # mi.render(seed=) takes a uint32
+# Dr.Jit starts every thread at once: far beyond the cores it only costs memory, and at
+# 100000 the OS refuses ("Resource temporarily unavailable").
+MAX_THREADS = max(256, 16 * (os.cpu_count() or 1))
 
 
 def parse_defines(items: list[str] | None) -> dict[str, str]:
@@ -28,15 +40,26 @@ def parse_resolution(text: str | None) -> tuple[int, int] | None:
     return width, height
 
 
-def positive_int(text: str) -> int:
-    import argparse
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"'{text}' is not an integer") from None
-    if value <= 0:
-        raise argparse.ArgumentTypeError(f"'{text}' must be positive")
-    return value
+def bounded_int(low: int, high: int | None = None):
+    """An argparse type: an integer in [low, high] (no upper bound when high is None)."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"'{text}' is not an integer") from None
+        if value < low or (high is not None and value > high):
+            if low == 1 and high is None:
+                raise argparse.ArgumentTypeError(f"'{text}' must be positive")
+            upper = "" if high is None else f" to {high}"
+            raise argparse.ArgumentTypeError(f"'{text}' is out of range: give {low}{upper}")
+        return value
+    parse.__name__ = "integer"
+    return parse
+
+
+positive_int = bounded_int(1)
+seed_int = bounded_int(0, SEED_MAX)
+threads_int = bounded_int(1, MAX_THREADS)
 
 
 def add_scene_arguments(parser, default_scene: str | None = "default") -> None:
@@ -46,12 +69,43 @@ def add_scene_arguments(parser, default_scene: str | None = "default") -> None:
     parser.add_argument("-D", dest="defines", action="append", metavar="NAME=VALUE",
                         help="set a scene parameter ($NAME in XML, a scene() argument in Python)")
     parser.add_argument("--variant", help="Mitsuba variant (default llvm_ad_rgb)")
-    parser.add_argument("--threads", type=positive_int, help="number of render threads")
+    parser.add_argument("--threads", type=threads_int,
+                        help=f"number of render threads, 1 to {MAX_THREADS} (default: one per core)")
+
+
+def usable_variants() -> list[str]:
+    """The variants of this Mitsuba build whose Dr.Jit backend can start on this machine."""
+    import drjit as dr
+    import mitsuba as mi
+    from .. import llvm
+    usable = {"scalar": True,
+              "llvm": llvm.llvm_usable(dr.detail.llvm_version()) and dr.has_backend(dr.JitBackend.LLVM),
+              "cuda": dr.has_backend(dr.JitBackend.CUDA)}
+    return [v for v in mi.variants() if usable.get(v.split("_")[0], False)]
+
+
+def check_variant(variant: str | None) -> None:
+    """An unknown variant, or one whose backend cannot start here (cuda_* without a GPU),
+    is one line naming the variants that can."""
+    if variant is None:
+        return
+    import mitsuba as mi
+    usable = usable_variants()
+    if variant in usable:
+        return
+    names = ", ".join(usable)
+    if variant not in mi.variants():
+        raise ShadelabError(f"--variant {variant}: unknown variant; this Mitsuba build can run {names}")
+    backend = {"cuda": "a CUDA GPU and driver", "llvm": "Dr.Jit's LLVM backend (libLLVM)"}.get(
+        variant.split("_")[0], "its backend")
+    raise ShadelabError(f"--variant {variant} needs {backend}, which this machine lacks; "
+                        f"available here: {names}")
 
 
 def activate(args) -> str:
     """Apply --threads and --variant; returns the active variant."""
     import shadelab
+    check_variant(args.variant)
     variant = shadelab.set_variant(args.variant)
     if args.threads:
         import drjit as dr

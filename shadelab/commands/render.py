@@ -1,5 +1,10 @@
 """``shadelab render``: render a scene to OUT.exr (linear float32) and OUT.png (sRGB).
 
+Every argument is checked before the scene is loaded, and the memory the render needs
+before it starts (shadelab/memory.py). An output path that is a folder (``-o renders/``)
+gets the scene's name inside it. The outputs of one render are committed as a unit
+(shadelab/imageio.py): SIGINT or SIGTERM leaves all of them or none, and no temporary file.
+
 By default the effects planner (shadelab/planner.py) runs first: the scene is rendered with
 only the light transport it can show, and the summary line names every reduction. ``--full``
 renders exactly what the scene file says.
@@ -8,8 +13,9 @@ from __future__ import annotations
 
 import os
 
-from .. import imageio, planner, render as pipeline, scenes
-from ._common import activate, add_scene_arguments, parse_defines, parse_resolution, positive_int
+from .. import imageio, memory, planner, render as pipeline, scenes
+from ..errors import ShadelabError
+from ._common import activate, add_scene_arguments, parse_defines, parse_resolution, positive_int, seed_int
 
 NAME = "render"
 HELP = "render a scene (XML, Python or shipped name) to EXR and PNG"
@@ -18,10 +24,11 @@ HELP = "render a scene (XML, Python or shipped name) to EXR and PNG"
 def add_arguments(parser) -> None:
     add_scene_arguments(parser)
     parser.add_argument("-o", "--output", help="output path without extension "
-                        "(default out/<scene name>); writes .exr and .png")
+                        "(default out/<scene name>); writes .exr and .png; a folder (existing, "
+                        "or ending in /) gets <scene name>.exr/.png inside it")
     parser.add_argument("--spp", type=positive_int, help="samples per pixel (default: the scene's)")
     parser.add_argument("--res", help="film resolution WIDTHxHEIGHT (default: the scene's)")
-    parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    parser.add_argument("--seed", type=seed_int, default=0, help="random seed, 0 to 2^32-1 (default 0)")
     parser.add_argument("--full", action="store_true",
                         help="render exactly what the scene file says (no effects plan)")
     parser.add_argument("--deferred", action="store_true",
@@ -29,9 +36,34 @@ def add_arguments(parser) -> None:
                              "also writes the G-buffer layers (OUT_gbuffer.exr and pictures)")
 
 
+def scene_name(scene_spec: str) -> str:
+    return os.path.splitext(os.path.basename(scene_spec.rstrip("/" + os.sep)))[0]
+
+
 def default_output(scene_spec: str) -> str:
-    name = os.path.splitext(os.path.basename(scene_spec))[0]
-    return os.path.join("out", name)
+    return os.path.join("out", scene_name(scene_spec))
+
+
+def output_stem(args) -> str:
+    """The outputs' path without extension: -o (a folder gets the scene's name), or out/<name>."""
+    path = imageio.output_in_folder(args.output, scene_name(args.scene)) if args.output else None
+    return imageio.output_stem(path or default_output(args.scene))
+
+
+def render_size(scene, args, defines) -> tuple[int, int, int]:
+    """(width, height, spp) of the render; a scene whose parameters leave none is refused."""
+    sensor = scene.sensors()[0]
+    width, height = sensor.film().crop_size()
+    spp = args.spp or sensor.sampler().sample_count()
+    given = " ".join(f"-D {k}={v}" for k, v in defines.items())
+    after = f" (after {given})" if given else ""
+    if spp < 1:
+        raise ShadelabError(f"{args.scene}: the scene's sampler takes {spp} samples per pixel{after}; "
+                            "give a positive sample count (e.g. --spp 16)")
+    if width < 1 or height < 1:
+        raise ShadelabError(f"{args.scene}: the scene's film is {width}x{height}{after}; "
+                            "give a positive size (e.g. --res 320x240)")
+    return int(width), int(height), int(spp)
 
 
 def load_for_render(args, defines) -> tuple[object, str, str]:
@@ -49,11 +81,10 @@ def load_for_render(args, defines) -> tuple[object, str, str]:
     return scene, plan.variant, planner.summary_suffix(plan)
 
 
-def _render_deferred(scene, stem, args):
+def _render_deferred(scene, stem, args, spp):
     """Deferred shading (shadelab/deferred.py); spp 1 means one sample at each pixel centre."""
     import time
     from .. import deferred
-    spp = args.spp or 1
     start = time.perf_counter()
     layers = deferred.render_deferred(scene, spp=spp, seed=args.seed)
     seconds = time.perf_counter() - start
@@ -65,16 +96,30 @@ def _render_deferred(scene, stem, args):
 def run(args) -> int:
     defines = parse_defines(args.defines)
     resolution = parse_resolution(args.res)
-    stem = imageio.output_stem(args.output or default_output(args.scene))
-    imageio.check_writable(stem)                  # fail before a long render, not after
-    scene, variant, note = load_for_render(args, defines)
-    if resolution:
-        scenes.set_resolution(scene, *resolution)
-    if args.deferred:
-        result, outputs = _render_deferred(scene, stem, args)
-        note = "deferred: " + note
-    else:
-        result = pipeline.render(scene, spp=args.spp, seed=args.seed)
-        outputs = imageio.write_image(stem, result.image)
-    print(pipeline.summary_line(os.path.basename(stem), result, variant, outputs) + "; " + note)
+    stem = output_stem(args)
+    from ..deferred import output_suffixes
+    imageio.check_writable(stem, output_suffixes() if args.deferred else (".exr", ".png"))
+    if resolution:                 # a film that cannot fit is refused before anything loads
+        memory.passes_that_fit(*resolution, args.spp or 1, what=f"--res {args.res}", deferred=args.deferred)
+    outputs = []
+    try:
+        with imageio.interrupts_raise():
+            scene, variant, note = load_for_render(args, defines)
+            if resolution:
+                scenes.set_resolution(scene, *resolution)
+            width, height, spp = render_size(scene, args, defines)
+            what = f"--res {args.res}" if resolution else f"{args.scene} ({width}x{height}, {spp} spp)"
+            if args.deferred:
+                spp = args.spp or 1
+                memory.passes_that_fit(width, height, spp, what=what, deferred=True)
+                result, outputs = _render_deferred(scene, stem, args, spp)
+                note = "deferred: " + note
+            else:
+                pass_spp = memory.passes_that_fit(width, height, spp, what=what)
+                result = pipeline.render(scene, spp=spp, seed=args.seed, pass_spp=pass_spp)
+                outputs = imageio.write_image(stem, result.image)
+            print(pipeline.summary_line(os.path.basename(stem), result, variant, outputs) + "; " + note)
+    except imageio.Interrupted as e:
+        e.written = e.written or list(outputs)
+        raise
     return 0
