@@ -110,7 +110,8 @@ class FitResult:
     loss: float
     history: list = field(default_factory=list)
     seconds: float = 0.0
-    iterations: int = 0
+    iterations: int = 0                  # Adam steps of the kept restart (early stop included)
+    refine_steps: int = 0                # its accepted Levenberg-Marquardt steps
     loss_name: str = "log"
     samples: int = 0
     theta: list = field(default_factory=list)
@@ -259,6 +260,7 @@ def fit(samples: BRDFSamples, model="lafortune", lobes=2, matrix="diagonal", los
         for k in range(int(restarts)):
             theta, history = _adam_run(objective, step, m.initial(init_rng, k, objective.samples), int(iterations),
                                        lr, rtol, window, batch_size, batch_rng, bar)
+            adam_steps, refined = len(history), []
             if refine_iterations > 0 and np.isfinite(objective.value(theta)):
                 theta, refined = levenberg_marquardt(objective, theta, refine_iterations,
                                                      on_step=None if bar is None else _show(bar))
@@ -266,7 +268,7 @@ def fit(samples: BRDFSamples, model="lafortune", lobes=2, matrix="diagonal", los
             final = objective.value(theta)
             restart_losses.append(final)
             if np.isfinite(final) and (best is None or final < best[0]):
-                best = (final, theta, history)
+                best = (final, theta, history, adam_steps, len(refined))
     finally:
         gc.enable()
         if bar is not None:
@@ -274,7 +276,7 @@ def fit(samples: BRDFSamples, model="lafortune", lobes=2, matrix="diagonal", los
     seconds = time.perf_counter() - start
     if best is None:
         raise ShadelabError(f"every {model} fit diverged (non-finite loss); check the samples' values")
-    final, theta, history = best
+    final, theta, history, adam_steps, refine_steps = best
     return FitResult(model=m.plugin, params=m.plugin_params(theta), loss=final, history=history,
-                     seconds=seconds, iterations=len(history), loss_name=loss, samples=objective.n,
+                     seconds=seconds, iterations=adam_steps, refine_steps=refine_steps, loss_name=loss, samples=objective.n,
                      theta=[float(t) for t in theta], restart_losses=restart_losses)

@@ -157,7 +157,7 @@ def check_exr(path: str) -> None:
             reason = "truncated or corrupt pixel data"
         raise CorruptAsset(f"unreadable EXR image: {reason}") from None
     if not parts:
-        raise CorruptAsset("unreadable EXR image: no image part")
+        raise CorruptAsset("truncated or corrupt EXR image (OpenEXR reads no image part)")
 
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -235,7 +235,7 @@ def _walk_rgbe(data: bytes, pos: int, width: int, height: int) -> None:
                     x, pos = x + count - 128, pos + 2
                 else:                                # literal values
                     x, pos = x + count, pos + 1 + count
-                if count in (0, 128):
+                if count == 0:
                     raise CorruptAsset("corrupt Radiance HDR file (bad run length)")
     if pos > n:
         raise CorruptAsset("truncated Radiance HDR file (scanlines end early)")

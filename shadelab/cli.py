@@ -62,9 +62,11 @@ def main(argv: list[str] | None = None) -> int:
             raise
         print(f"shadelab {args.command}: error: {e}", file=sys.stderr)
         return EXIT_USAGE
-    except KeyboardInterrupt:
-        print(f"shadelab {args.command}: interrupted; nothing was written", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as e:       # SIGINT, or SIGTERM via imageio.Interrupted: 128 + signal
+        written = getattr(e, "written", None)
+        done = f"wrote {', '.join(written)}" if written else "nothing was written"
+        print(f"shadelab {args.command}: interrupted; {done}", file=sys.stderr)
+        return 128 + getattr(e, "signum", 2)
 
 
 if __name__ == "__main__":

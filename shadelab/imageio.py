@@ -32,7 +32,12 @@ from .errors import ShadelabError
 PAUSE_ENV = "SHADELAB_TEST_PAUSE_AT"
 TEMP_PREFIX = ".shadelab-"
 _SIGNALS = (signal.SIGINT, signal.SIGTERM)
-_pending: list[int] = []          # signals received while a commit defers them
+# Signals received inside interrupts_raise: a handler's exception can be swallowed when
+# it fires inside Python code that Mitsuba calls (its loader wraps it in a RuntimeError,
+# which a plugin's `except Exception` may catch), so the signal is also recorded here, and
+# check_interrupted() raises it again at the next checkpoint. A commit appends to it
+# instead of raising.
+_received: list[int] = []
 
 
 class Interrupted(KeyboardInterrupt):
@@ -44,13 +49,24 @@ class Interrupted(KeyboardInterrupt):
         self.written = list(written)
 
 
+def interrupt_cause(e: BaseException) -> KeyboardInterrupt | None:
+    """The interrupt behind an exception, or None: Mitsuba, Dr.Jit and importers wrap a
+    signal's exception (a RuntimeError, an ImportError, a loader's ShadelabError), so the
+    chain is searched, and a signal recorded by interrupts_raise counts as well."""
+    while e is not None:
+        if isinstance(e, KeyboardInterrupt):
+            return e
+        e = e.__cause__ or e.__context__
+    return Interrupted(_received[0]) if _received else None
+
+
 def test_pause(point: str) -> None:
     """Test hook (see the module docstring); a no-op unless SHADELAB_TEST_PAUSE_AT names point."""
     if os.environ.get(PAUSE_ENV) != point:
         return
     print(f"shadelab-test-pause {point}", flush=True)
     end = time.monotonic() + float(os.environ.get("SHADELAB_TEST_PAUSE_S", "30"))
-    while time.monotonic() < end and not _pending:   # a deferred signal ends the pause
+    while time.monotonic() < end and not _received:   # a deferred signal ends the pause
         time.sleep(0.02)
 
 
@@ -66,14 +82,39 @@ def interrupts_raise():
         return
 
     def handler(signum, frame):
+        _received.append(signum)
         raise Interrupted(signum)
 
+    _received.clear()
     saved = {s: signal.signal(s, handler) for s in _SIGNALS}
     try:
         yield
     finally:
         for s, h in saved.items():
             signal.signal(s, h)
+        _received.clear()
+
+
+@contextlib.contextmanager
+def signals_deferred():
+    """SIGINT and SIGTERM are only recorded inside the block (see check_interrupted): for a
+    commit, and for importing Dr.Jit and Mitsuba, whose native modules crash at exit when an
+    exception interrupts their initialisation."""
+    if not _on_main_thread():
+        yield
+        return
+    saved = {s: signal.signal(s, lambda signum, frame: _received.append(signum)) for s in _SIGNALS}
+    try:
+        yield
+    finally:
+        for s, h in saved.items():
+            signal.signal(s, h)
+
+
+def check_interrupted(written=()) -> None:
+    """Raise Interrupted if a signal arrived (and was perhaps swallowed) since the block began."""
+    if _received:
+        raise Interrupted(_received[0], written)
 
 
 def output_stem(path: str) -> str:
@@ -159,6 +200,7 @@ def commit(writers) -> list[str]:
     meanwhile is raised afterwards as Interrupted naming the files written.
     """
     writers = list(writers)
+    check_interrupted()
     for path, _ in writers:
         check_writable(output_stem(path), ())
     test_pause("before-write")
@@ -174,19 +216,14 @@ def commit(writers) -> list[str]:
         _remove(tmp for tmp, _ in temps)
         raise
     paths = [path for path, _ in writers]
-    deferring = _on_main_thread()
-    saved = {s: signal.signal(s, lambda signum, frame: _pending.append(signum))
-             for s in _SIGNALS} if deferring else {}
-    try:
+    with signals_deferred():
         _rename_all(temps)
-    finally:
-        for s, h in saved.items():
-            signal.signal(s, h)
-    if _pending:
-        signum = _pending[0]
-        _pending.clear()
-        raise Interrupted(signum, paths)
-    test_pause("committed")
+    check_interrupted(paths)
+    try:
+        test_pause("committed")
+    except Interrupted as e:             # written all the same: say so
+        e.written = paths
+        raise
     return paths
 
 

@@ -16,6 +16,7 @@ import re
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 
+from . import assets
 from .errors import ShadelabError
 
 SCENES_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "scenes")
@@ -153,11 +154,28 @@ def _coerce(value: str):
     return value
 
 
+def user_code_error(path: str, e: BaseException) -> ShadelabError:
+    """One line for an exception raised by a user's scene file: its file, line and error."""
+    same = lambda f: f is not None and os.path.abspath(f) == os.path.abspath(path)
+    line = e.lineno if isinstance(e, SyntaxError) and same(e.filename) else None
+    tb = e.__traceback__
+    while tb is not None:                # the innermost frame in the user's file
+        if same(tb.tb_frame.f_code.co_filename):
+            line = tb.tb_lineno
+        tb = tb.tb_next
+    text = e.msg if isinstance(e, SyntaxError) else str(e)
+    where = f"{path}:{line}" if line else path
+    return ShadelabError(f"{where}: {type(e).__name__}: {' '.join(text.split())}; fix the scene file")
+
+
 def load_python_module(path: str):
     spec = importlib.util.spec_from_file_location(
         "shadelab_scene_" + re.sub(r"\W", "_", os.path.splitext(os.path.basename(path))[0]), path)
     module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    try:
+        spec.loader.exec_module(module)
+    except Exception as e:
+        raise user_code_error(path, e) from None
     return module
 
 
@@ -175,7 +193,12 @@ def scene_dict(path: str, defines: dict[str, str] | None = None) -> dict:
         hint = ", ".join(sig.parameters) or "none"
         raise ShadelabError(f"{path} declares no parameter named {', '.join(unknown)} "
                             f"(its parameters: {hint}); check the -D name")
-    return module.scene(**{k: _coerce(v) for k, v in defines.items()})
+    try:
+        return module.scene(**{k: _coerce(v) for k, v in defines.items()})
+    except ShadelabError:
+        raise
+    except Exception as e:
+        raise user_code_error(path, e) from None
 
 
 def load_scene(spec: str, defines: dict[str, str] | None = None):
@@ -183,8 +206,9 @@ def load_scene(spec: str, defines: dict[str, str] | None = None):
     import mitsuba as mi
     defines = defines or {}
     path = resolve(spec)
-    if path.endswith(".py"):
-        d = scene_dict(path, defines)
+    d = scene_dict(path, defines) if path.endswith(".py") else None
+    assets.check_scene(path, defines, d)        # broken meshes and images: one line, no abort
+    if d is not None:
         try:
             return mi.load_dict(d)
         except Exception as e:

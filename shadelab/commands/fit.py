@@ -1,35 +1,51 @@
 """``shadelab fit``: fit a lighting model to measured BRDF data; writes JSON, XML and a plot."""
 from __future__ import annotations
 
+import argparse
 import json
 import os
 
 from ..errors import ShadelabError
-from ._common import positive_int
+from ..imageio import output_in_folder
+from ._common import bounded_int, positive_int, seed_int
+
+MAX_LOBES = 8       # each Lafortune lobe adds 4-10 parameters; beyond 8 a fit runs for minutes
 
 NAME = "fit"
 HELP = "fit a BRDF model (lafortune, phong, blinnphong, disney) to MERL/RGL/sample/XML data"
 
 
 def add_arguments(parser) -> None:
+    parser.formatter_class = argparse.ArgumentDefaultsHelpFormatter   # every help shows its default
     parser.add_argument("source", help="MERL .binary, RGL .bsdf, samples .npz/.csv, or a Mitsuba "
                         "XML file holding one <bsdf>")
-    parser.add_argument("--model", default="lafortune", choices=["lafortune", "phong", "blinnphong", "disney"])
-    parser.add_argument("--lobes", type=positive_int, default=2, help="Lafortune lobes (default 2)")
+    parser.add_argument("--model", default="lafortune", choices=["lafortune", "phong", "blinnphong", "disney"],
+                        help="the lighting model to fit")
+    parser.add_argument("--lobes", type=bounded_int(1, MAX_LOBES), default=2,
+                        help=f"Lafortune lobes, 1 to {MAX_LOBES}")
     parser.add_argument("--matrix", default="diagonal", choices=["diagonal", "full"],
-                        help="Lafortune C: per-channel diagonal or one full 3x3 (default diagonal)")
-    parser.add_argument("--loss", default="log", choices=["log", "cosine_l2"])
+                        help="Lafortune C: per-channel diagonal or one full 3x3")
+    parser.add_argument("--loss", default="log", choices=["log", "cosine_l2"], help="the fitted error")
     parser.add_argument("--samples", type=positive_int, default=100_000,
-                        help="samples drawn from a .bsdf/.xml/.binary source (default 100000)")
-    parser.add_argument("--iterations", type=positive_int, default=3000)
-    parser.add_argument("--restarts", type=positive_int, default=3)
-    parser.add_argument("--seed", type=int, default=0)
+                        help="samples drawn from a .bsdf/.xml/.binary source")
+    parser.add_argument("--iterations", type=positive_int, default=3000,
+                        help="at most this many Adam steps per restart (it stops early once converged)")
+    parser.add_argument("--restarts", type=positive_int, default=3, help="initialisations tried; the best is kept")
+    parser.add_argument("--seed", type=seed_int, default=0, help="random seed, 0 to 2^32-1")
     parser.add_argument("--max-theta", type=float, default=80.0,
-                        help="exclude samples beyond this angle from the normal (default 80 deg)")
-    parser.add_argument("-o", "--output", default="fitted.json", help="result JSON (default fitted.json)")
-    parser.add_argument("--xml", help="also write the fitted <bsdf> element here")
-    parser.add_argument("--plot", help="also write measured-vs-fitted plots (PNG) here")
+                        help="exclude samples beyond this angle from the normal (degrees)")
+    parser.add_argument("-o", "--output", default="fitted.json",
+                        help="result JSON; a folder gets <source name>.json inside it")
+    parser.add_argument("--xml", help="also write the fitted <bsdf> element here (a folder: <source name>.xml)")
+    parser.add_argument("--plot", help="also write measured-vs-fitted plots here (a folder: <source name>.png)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def output_paths(args) -> dict[str, str | None]:
+    """--output/--xml/--plot with a folder (existing, or ending in /) named after the source."""
+    name = os.path.splitext(os.path.basename(args.source))[0]
+    return {ext: output_in_folder(path, f"{name}.{ext}") if path else None
+            for ext, path in (("json", args.output), ("xml", args.xml), ("png", args.plot))}
 
 
 def _check_output(path):
@@ -39,33 +55,35 @@ def _check_output(path):
 
 
 def run(args) -> int:
+    if not 0 < args.max_theta <= 90:
+        raise ShadelabError(f"--max-theta {args.max_theta}: give an angle in (0, 90] degrees")
+    outputs = output_paths(args)
+    for path in outputs.values():
+        if path:
+            _check_output(path)
     import shadelab
     shadelab.set_variant("llvm_ad_rgb")
     from shadelab.fit import fit
     from shadelab.fit.sources import load_source
 
-    if not 0 < args.max_theta <= 90:
-        raise ShadelabError(f"--max-theta {args.max_theta}: give an angle in (0, 90] degrees")
-    for path in (args.output, args.xml, args.plot):
-        if path:
-            _check_output(path)
     source = load_source(args.source, args.samples, args.seed)
     result = fit(source.samples, args.model, args.lobes, args.matrix, args.loss, args.iterations,
                  args.restarts, args.seed, max_theta_deg=args.max_theta, progress=not args.quiet)
-    with open(args.output, "w") as f:
+    with open(outputs["json"], "w") as f:
         f.write(result.to_json())
-    written = [args.output]
-    if args.xml:
-        with open(args.xml, "w") as f:
+    written = [outputs["json"]]
+    if outputs["xml"]:
+        with open(outputs["xml"], "w") as f:
             f.write(result.to_xml())
-        written.append(args.xml)
-    if args.plot:
+        written.append(outputs["xml"])
+    if outputs["png"]:
         from shadelab.fit.plots import plot_fit
         from shadelab.fit.samples import bsdf_function
-        plot_fit(args.plot, bsdf_function(result.bsdf()), source.reference, source.samples,
+        plot_fit(outputs["png"], bsdf_function(result.bsdf()), source.reference, source.samples,
                  f"{source.name}: {result.model} ({args.loss} loss {result.loss:.4g})")
-        written.append(args.plot)
+        written.append(outputs["png"])
     print(f"{source.name}: {result.model} {args.loss} loss {result.loss:.6g} after {result.iterations} "
-          f"iterations ({result.seconds:.1f} s); wrote {', '.join(written)}")
+          f"Adam iterations and {result.refine_steps} Levenberg-Marquardt steps ({result.seconds:.1f} s); "
+          f"wrote {', '.join(written)}")
     print(json.dumps(result.params))
     return 0

@@ -68,7 +68,9 @@ def render_size(scene, args, defines) -> tuple[int, int, int]:
 
 def load_for_render(args, defines) -> tuple[object, str, str]:
     """(scene, variant, note for the summary line): planned unless --full."""
-    variant = activate(args)
+    with imageio.signals_deferred():           # never interrupt Dr.Jit's native imports
+        variant = activate(args)
+    imageio.check_interrupted()
     if args.full or args.deferred:        # deferred shading replaces the integrator anyway
         source = planner.Source(args.scene, defines)
         scene = source.load()
@@ -94,6 +96,17 @@ def _render_deferred(scene, stem, args, spp):
 
 
 def run(args) -> int:
+    with imageio.interrupts_raise():
+        try:
+            return _run(args)
+        except Exception as e:   # an interrupt that Mitsuba, an import or a loader wrapped
+            interrupt = imageio.interrupt_cause(e)
+            if interrupt is None:
+                raise
+            raise interrupt from None
+
+
+def _run(args) -> int:
     defines = parse_defines(args.defines)
     resolution = parse_resolution(args.res)
     stem = output_stem(args)
@@ -103,22 +116,22 @@ def run(args) -> int:
         memory.passes_that_fit(*resolution, args.spp or 1, what=f"--res {args.res}", deferred=args.deferred)
     outputs = []
     try:
-        with imageio.interrupts_raise():
-            scene, variant, note = load_for_render(args, defines)
-            if resolution:
-                scenes.set_resolution(scene, *resolution)
-            width, height, spp = render_size(scene, args, defines)
-            what = f"--res {args.res}" if resolution else f"{args.scene} ({width}x{height}, {spp} spp)"
-            if args.deferred:
-                spp = args.spp or 1
-                memory.passes_that_fit(width, height, spp, what=what, deferred=True)
-                result, outputs = _render_deferred(scene, stem, args, spp)
-                note = "deferred: " + note
-            else:
-                pass_spp = memory.passes_that_fit(width, height, spp, what=what)
-                result = pipeline.render(scene, spp=spp, seed=args.seed, pass_spp=pass_spp)
-                outputs = imageio.write_image(stem, result.image)
-            print(pipeline.summary_line(os.path.basename(stem), result, variant, outputs) + "; " + note)
+        scene, variant, note = load_for_render(args, defines)
+        imageio.check_interrupted()
+        if resolution:
+            scenes.set_resolution(scene, *resolution)
+        width, height, spp = render_size(scene, args, defines)
+        what = f"--res {args.res}" if resolution else f"{args.scene} ({width}x{height}, {spp} spp)"
+        if args.deferred:
+            spp = args.spp or 1
+            memory.passes_that_fit(width, height, spp, what=what, deferred=True)
+            result, outputs = _render_deferred(scene, stem, args, spp)
+            note = "deferred: " + note
+        else:
+            pass_spp = memory.passes_that_fit(width, height, spp, what=what)
+            result = pipeline.render(scene, spp=spp, seed=args.seed, pass_spp=pass_spp)
+            outputs = imageio.write_image(stem, result.image)
+        print(pipeline.summary_line(os.path.basename(stem), result, variant, outputs) + "; " + note)
     except imageio.Interrupted as e:
         e.written = e.written or list(outputs)
         raise
