@@ -28,8 +28,16 @@ class RenderResult:
 
 def pass_sizes(spp: int, pass_spp: int) -> list[int]:
     """spp split into passes of pass_spp (the last one may be smaller)."""
-    full, rest = divmod(spp, pass_spp)
-    return [pass_spp] * full + ([rest] if rest else [])
+    return [pass_size(spp, pass_spp, i) for i in range(pass_count(spp, pass_spp))]
+
+
+def pass_count(spp: int, pass_spp: int) -> int:
+    return -(-spp // pass_spp)
+
+
+def pass_size(spp: int, pass_spp: int, i: int) -> int:
+    """The spp of pass i (computed, not listed: --spp may be up to 2^32 - 1)."""
+    return min(pass_spp, spp - i * pass_spp)
 
 
 def render(scene, spp: int | None = None, seed: int = 0, pass_spp: int = 16,
@@ -40,22 +48,28 @@ def render(scene, spp: int | None = None, seed: int = 0, pass_spp: int = 16,
 
     sensor_obj = scene.sensors()[sensor]
     spp = spp or sensor_obj.sampler().sample_count()
-    passes = pass_sizes(spp, max(1, pass_spp))
+    pass_spp = max(1, pass_spp)
+    count = pass_count(spp, pass_spp)
     accum, bar = None, None
     start = time.perf_counter()
-    for i, n in enumerate(passes):
+    for i in range(count):
+        n = pass_size(spp, pass_spp, i)
         # Seeds far apart: Mitsuba derives each pixel's stream from (seed, pixel index);
         # modulo 2^32, since mi.render takes a uint32 seed.
         img = mi.render(scene, spp=n, seed=(seed * 1_000_003 + i) % 2**32, sensor=sensor)
         dr.eval(img)
-        img = np.array(img, dtype=np.float64) * n
-        accum = img if accum is None else accum + img
+        img = np.array(img, dtype=np.float64)
+        img *= n                                 # in place: one float64 copy at a time
+        if accum is None:
+            accum = img
+        else:
+            accum += img
         elapsed = time.perf_counter() - start
-        if bar is None and i + 1 < len(passes):
-            predicted = elapsed / (i + 1) * len(passes)
+        if bar is None and i + 1 < count:
+            predicted = elapsed / (i + 1) * count
             if progress or (progress is None and predicted > PROGRESS_AFTER_S and sys.stderr.isatty()):
                 from tqdm import tqdm
-                bar = tqdm(total=spp, initial=sum(passes[:i + 1]), unit="spp", file=sys.stderr,
+                bar = tqdm(total=spp, initial=(i + 1) * pass_spp, unit="spp", file=sys.stderr,
                            leave=False, desc="rendering")
         elif bar is not None:
             bar.update(n)
@@ -64,7 +78,7 @@ def render(scene, spp: int | None = None, seed: int = 0, pass_spp: int = 16,
     seconds = time.perf_counter() - start
     image = (accum / spp).astype(np.float32)
     h, w = image.shape[:2]
-    return RenderResult(image, spp, seconds, len(passes), w, h)
+    return RenderResult(image, spp, seconds, count, w, h)
 
 
 def summary_line(name: str, result: RenderResult, variant: str, outputs=()) -> str:

@@ -10,7 +10,7 @@ import os
 
 from ..errors import ShadelabError
 
-SEED_MAX = 2**32 - 1          # mi.render(seed=) takes a uint32
+UINT32_MAX = 2**32 - 1        # mi.render(seed=) and a sampler's sample_count are uint32
 # Dr.Jit starts every thread at once: far beyond the cores it only costs memory, and at
 # 100000 the OS refuses ("Resource temporarily unavailable").
 MAX_THREADS = max(256, 16 * (os.cpu_count() or 1))
@@ -58,7 +58,7 @@ def bounded_int(low: int, high: int | None = None):
 
 
 positive_int = bounded_int(1)
-seed_int = bounded_int(0, SEED_MAX)
+seed_int = bounded_int(0, UINT32_MAX)
 threads_int = bounded_int(1, MAX_THREADS)
 
 

@@ -15,7 +15,8 @@ import os
 
 from .. import imageio, memory, planner, render as pipeline, scenes
 from ..errors import ShadelabError
-from ._common import activate, add_scene_arguments, parse_defines, parse_resolution, positive_int, seed_int
+from ._common import (UINT32_MAX, activate, add_scene_arguments, bounded_int, parse_defines,
+                      parse_resolution, seed_int)
 
 NAME = "render"
 HELP = "render a scene (XML, Python or shipped name) to EXR and PNG"
@@ -26,7 +27,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("-o", "--output", help="output path without extension "
                         "(default out/<scene name>); writes .exr and .png; a folder (existing, "
                         "or ending in /) gets <scene name>.exr/.png inside it")
-    parser.add_argument("--spp", type=positive_int, help="samples per pixel (default: the scene's)")
+    parser.add_argument("--spp", type=bounded_int(1, UINT32_MAX),
+                        help="samples per pixel, 1 to 2^32-1 (default: the scene's)")
     parser.add_argument("--res", help="film resolution WIDTHxHEIGHT (default: the scene's)")
     parser.add_argument("--seed", type=seed_int, default=0, help="random seed, 0 to 2^32-1 (default 0)")
     parser.add_argument("--full", action="store_true",
