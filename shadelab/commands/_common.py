@@ -47,10 +47,10 @@ def bounded_int(low: int, high: int | None = None):
             value = int(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"'{text}' is not an integer") from None
+        upper = "" if high is None else f" to {high}"
+        if value < low and low == 1:
+            raise argparse.ArgumentTypeError(f"'{text}' must be positive" + (f" (1{upper})" if upper else ""))
         if value < low or (high is not None and value > high):
-            if low == 1 and high is None:
-                raise argparse.ArgumentTypeError(f"'{text}' must be positive")
-            upper = "" if high is None else f" to {high}"
             raise argparse.ArgumentTypeError(f"'{text}' is out of range: give {low}{upper}")
         return value
     parse.__name__ = "integer"

@@ -1,0 +1,76 @@
+"""What the bad-input checks cost a valid render: `shadelab render default` with them and without.
+
+"ours" is `shadelab render` as shipped (in process): every argument checked, the variant's
+backend probed, the scene's files checked (shadelab.assets: the studio probe EXR decoded by
+OpenEXR), the memory estimate, signal handlers, and the outputs committed as a unit.
+"reference" is the same command with those checks replaced by no-ops and the two outputs
+written straight to their paths, measured in the same run, taking turns (best_times).
+Load + render of the default scene (960x240 at the scene's 64 spp; --quick: 240x60, 4 spp).
+"""
+from __future__ import annotations
+
+import contextlib
+import os
+import sys
+import tempfile
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from _common import Bench, best_times  # noqa: E402
+
+from shadelab import assets, cli, imageio, memory  # noqa: E402
+from shadelab.commands import _common as common, render as render_command  # noqa: E402
+
+
+@contextlib.contextmanager
+def without_checks():
+    """The render command with the checks this benchmark prices turned into no-ops."""
+    saved = (assets.check_scene, memory.passes_that_fit, common.check_variant, imageio.commit,
+             imageio.interrupts_raise, imageio.signals_deferred, imageio.check_writable)
+
+    def direct(writers):                      # no temporaries, no renames, no deferral
+        writers = list(writers)
+        for path, write in writers:
+            write(path)
+        return [p for p, _ in writers]
+
+    assets.check_scene = lambda *a, **k: None
+    memory.passes_that_fit = lambda w, h, spp, pass_spp=16, **k: min(spp, pass_spp)
+    common.check_variant = lambda v: None
+    imageio.commit = direct
+    imageio.interrupts_raise = imageio.signals_deferred = contextlib.nullcontext
+    imageio.check_writable = lambda *a, **k: None
+    try:
+        yield
+    finally:
+        (assets.check_scene, memory.passes_that_fit, common.check_variant, imageio.commit,
+         imageio.interrupts_raise, imageio.signals_deferred, imageio.check_writable) = saved
+
+
+def main() -> None:
+    bench = Bench("cli_checks", __doc__, width=40)
+    out = tempfile.mkdtemp(prefix="bench-cli-")
+    argv = ["render", "default", "-o", os.path.join(out, "d")]
+    if bench.quick:
+        argv += ["--res", "240x60", "--spp", "4"]
+    assert render_command.imageio is imageio     # the command calls the patched module
+
+    def checked():
+        with open(os.devnull, "w") as null, contextlib.redirect_stdout(null):
+            assert cli.main(argv) == 0
+
+    def unchecked():
+        with without_checks():
+            checked()
+
+    repeats = 2 if bench.quick else 5
+    ours, reference = best_times([checked, unchecked], repeats)
+    ratio = bench.line("render default: load + render (s)", ours, reference)
+    bench.line("checks alone (s)", ours - reference, reference)
+    bench.write_summary(
+        f"# Cost of the bad-input checks\n\n{__doc__.strip()}\n\n```\n" + "\n".join(bench.lines) +
+        f"\n```\n\nRatio {ratio:.3f}: best of {repeats} alternating runs on a shared 2-core machine; "
+        f"run by `{bench.command}`.\n")
+
+
+if __name__ == "__main__":
+    main()
