@@ -4,7 +4,9 @@
 backend probed, the scene's files checked (shadelab.assets: the studio probe EXR decoded by
 OpenEXR), the memory estimate, signal handlers, and the outputs committed as a unit.
 "reference" is the same command with those checks replaced by no-ops and the two outputs
-written straight to their paths, measured in the same run, taking turns (best_times).
+written straight to their paths, measured in the same run, taking turns (best_times). The
+second line times the checks by themselves (variant, assets, memory, output folder) against
+the unchecked render.
 Load + render of the default scene (960x240 at the scene's 64 spp; --quick: 240x60, 4 spp).
 """
 from __future__ import annotations
@@ -65,7 +67,21 @@ def main() -> None:
     repeats = 2 if bench.quick else 5
     ours, reference = best_times([checked, unchecked], repeats)
     ratio = bench.line("render default: load + render (s)", ours, reference)
-    bench.line("checks alone (s)", ours - reference, reference)
+    # The checks by themselves, timed directly (the difference above is within the noise
+    # of two multi-second renders): against the unchecked render.
+    from shadelab import scenes
+    path = scenes.resolve("default")
+    d = scenes.scene_dict(path, {})
+    stem = os.path.join(out, "d")
+
+    def checks():
+        common.check_variant("llvm_ad_rgb")
+        assets.check_scene(path, {}, d)
+        memory.passes_that_fit(960, 240, 64)
+        imageio.check_writable(stem)
+
+    alone, = best_times([checks], 20)
+    bench.line("the checks alone vs render (s)", alone, reference)
     bench.write_summary(
         f"# Cost of the bad-input checks\n\n{__doc__.strip()}\n\n```\n" + "\n".join(bench.lines) +
         f"\n```\n\nRatio {ratio:.3f}: best of {repeats} alternating runs on a shared 2-core machine; "

@@ -57,10 +57,14 @@ def interrupt_cause(e: BaseException) -> KeyboardInterrupt | None:
         if isinstance(e, KeyboardInterrupt):
             return e
         e = e.__cause__ or e.__context__
-    return Interrupted(_received[0]) if _received else None
+    if not _received:
+        return None
+    signum = _received[0]
+    _received.clear()
+    return Interrupted(signum)
 
 
-def test_pause(point: str) -> None:
+def pause_for_test(point: str) -> None:
     """Test hook (see the module docstring); a no-op unless SHADELAB_TEST_PAUSE_AT names point."""
     if os.environ.get(PAUSE_ENV) != point:
         return
@@ -114,7 +118,9 @@ def signals_deferred():
 def check_interrupted(written=()) -> None:
     """Raise Interrupted if a signal arrived (and was perhaps swallowed) since the block began."""
     if _received:
-        raise Interrupted(_received[0], written)
+        signum = _received[0]
+        _received.clear()              # raised once: a later commit starts afresh
+        raise Interrupted(signum, written)
 
 
 def output_stem(path: str) -> str:
@@ -181,7 +187,7 @@ def _rename_all(temps: list[tuple[str, str]]) -> None:
             os.replace(tmp, path)
             done.append(path)
             if len(done) == 1:
-                test_pause("first-renamed")
+                pause_for_test("first-renamed")
     except BaseException:
         _remove(done)
         for backup, path in backups:
@@ -203,15 +209,15 @@ def commit(writers) -> list[str]:
     check_interrupted()
     for path, _ in writers:
         check_writable(output_stem(path), ())
-    test_pause("before-write")
+    pause_for_test("before-write")
     temps = []
     try:
         for path, write in writers:
             temps.append((_new_temp(path), path))
             write(temps[-1][0])
             if len(temps) == 1:
-                test_pause("exr-written")
-        test_pause("temps-written")
+                pause_for_test("exr-written")
+        pause_for_test("temps-written")
     except BaseException:
         _remove(tmp for tmp, _ in temps)
         raise
@@ -220,7 +226,7 @@ def commit(writers) -> list[str]:
         _rename_all(temps)
     check_interrupted(paths)
     try:
-        test_pause("committed")
+        pause_for_test("committed")
     except Interrupted as e:             # written all the same: say so
         e.written = paths
         raise

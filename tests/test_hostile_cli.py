@@ -437,3 +437,21 @@ def test_fit_help_shows_every_default(capsys):
     for default in ("(default: lafortune)", "(default: 2)", "(default: 3000)", "(default: 100000)",
                     "(default: 80.0)", "(default: fitted.json)", "(default: 0)", "(default: log)"):
         assert default in text
+
+
+def test_ctrl_c_during_an_api_commit_is_raised_after_it_once(tmp_path, monkeypatch):
+    """From Python (no CLI handlers): a SIGINT during the renames is raised once they are
+    done, naming both files; the next write is not affected."""
+    real = imageio._rename_all
+
+    def renames_with_ctrl_c(temps):
+        signal.raise_signal(signal.SIGINT)
+        real(temps)
+
+    monkeypatch.setattr(imageio, "_rename_all", renames_with_ctrl_c)
+    with pytest.raises(imageio.Interrupted) as e:
+        imageio.write_image(str(tmp_path / "a"), np.zeros((2, 2, 3), np.float32))
+    assert sorted(os.path.basename(p) for p in e.value.written) == ["a.exr", "a.png"]
+    monkeypatch.setattr(imageio, "_rename_all", real)
+    assert imageio.write_image(str(tmp_path / "b"), np.zeros((2, 2, 3), np.float32))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.exr", "a.png", "b.exr", "b.png"]
