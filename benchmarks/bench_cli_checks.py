@@ -7,7 +7,10 @@ OpenEXR), the memory estimate, signal handlers, and the outputs committed as a u
 written straight to their paths, measured in the same run, taking turns (best_times). The
 second line times the checks by themselves (variant, assets, memory, output folder) against
 the unchecked render.
-Load + render of the default scene (960x240 at the scene's 64 spp; --quick: 240x60, 4 spp).
+Load + render of the default scene (960x240 at 16 spp, best of 9; --quick: 240x60, 4 spp).
+On a shared machine whole renders differ by more than the checks cost, so the checks are
+also timed by themselves: the scene, variant, memory and folder checks, and the commit
+(temporaries + renames) against writing the two files straight to their paths.
 """
 from __future__ import annotations
 
@@ -52,8 +55,7 @@ def main() -> None:
     bench = Bench("cli_checks", __doc__, width=40)
     out = tempfile.mkdtemp(prefix="bench-cli-")
     argv = ["render", "default", "-o", os.path.join(out, "d")]
-    if bench.quick:
-        argv += ["--res", "240x60", "--spp", "4"]
+    argv += ["--res", "240x60", "--spp", "4"] if bench.quick else ["--spp", "16"]
     assert render_command.imageio is imageio     # the command calls the patched module
 
     def checked():
@@ -64,7 +66,7 @@ def main() -> None:
         with without_checks():
             checked()
 
-    repeats = 2 if bench.quick else 5
+    repeats = 2 if bench.quick else 9
     ours, reference = best_times([checked, unchecked], repeats)
     ratio = bench.line("render default: load + render (s)", ours, reference)
     # The checks by themselves, timed directly (the difference above is within the noise
@@ -80,12 +82,21 @@ def main() -> None:
         memory.passes_that_fit(960, 240, 64)
         imageio.check_writable(stem)
 
+    import numpy as np
+    image = np.random.default_rng(0).random((240, 960, 3)).astype(np.float32)
+    writers = lambda: imageio.image_writers(stem, image)
+    committed, direct = best_times([lambda: imageio.commit(writers()),
+                                    lambda: [w(p) for p, w in writers()]], 20)
     alone, = best_times([checks], 20)
-    bench.line("the checks alone vs render (s)", alone, reference)
+    bench.line("checks before loading vs render (s)", alone, reference)
+    bench.line("commit vs direct write of EXR+PNG (s)", committed, direct)
+    overhead = alone + committed - direct
+    bench.line("render + both overheads vs render (s)", reference + overhead, reference)
     bench.write_summary(
         f"# Cost of the bad-input checks\n\n{__doc__.strip()}\n\n```\n" + "\n".join(bench.lines) +
-        f"\n```\n\nRatio {ratio:.3f}: best of {repeats} alternating runs on a shared 2-core machine; "
-        f"run by `{bench.command}`.\n")
+        f"\n```\n\nWhole renders: ratio {ratio:.3f}, best of {repeats} alternating runs on a shared "
+        f"2-core machine (its noise). The checks themselves add {1000 * overhead:.1f} ms to a "
+        f"{reference:.1f} s render ({100 * overhead / reference:.2f} %). Run by `{bench.command}`.\n")
 
 
 if __name__ == "__main__":
