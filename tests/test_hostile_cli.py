@@ -10,7 +10,6 @@ hook documented in shadelab/imageio.py) and sends SIGINT or SIGTERM there: exit 
 outputs of the render all present or all absent.
 """
 import os
-import resource
 import signal
 import subprocess
 import sys
@@ -287,21 +286,28 @@ def test_memory_refusal_names_the_estimate_and_a_resolution_that_fits():
 
 
 _PEAK = r'''
-import resource, sys
+import sys
 import shadelab
 shadelab.set_variant("llvm_ad_rgb")
 from shadelab import scenes, render, deferred
+
+def status(key):
+    with open("/proc/self/status") as f:
+        return next(int(l.split()[1]) * 1024 for l in f if l.startswith(key + ":"))
+
 scene = scenes.load_scene(sys.argv[1], {})
 w, h, spp, mode = int(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4]), sys.argv[5]
 scenes.set_resolution(scene, 16, 16)
 render.render(scene, spp=1, pass_spp=1)           # kernels compiled: their memory is the base
-base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
 scenes.set_resolution(scene, w, h)
+base = status("VmRSS")
+with open("/proc/self/clear_refs", "w") as f:     # "5": reset the peak (VmHWM) to the current RSS
+    f.write("5")
 if mode == "deferred":
     deferred.render_deferred(scene, spp=spp)
 else:
     render.render(scene, spp=spp, pass_spp=spp)
-print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024 - base)
+print(status("VmHWM") - base)
 '''
 
 
