@@ -95,8 +95,10 @@ def main() -> None:
     bench.write_summary(
         f"# Cost of the bad-input checks\n\n{__doc__.strip()}\n\n```\n" + "\n".join(bench.lines) +
         f"\n```\n\nWhole renders: ratio {ratio:.3f}, best of {repeats} alternating runs on a shared "
-        f"2-core machine (its noise). The checks themselves add {1000 * overhead:.1f} ms to a "
-        f"{reference:.1f} s render ({100 * overhead / reference:.2f} %). Run by `{bench.command}`.\n")
+        f"2-core machine (its noise). The checks themselves, timed alone, change a {reference:.1f} s "
+        f"render by {1000 * overhead:+.1f} ms ({100 * overhead / reference:+.2f} %; a negative value: the "
+        f"commit's temporaries and renames cost less than the write's own noise). "
+        f"Run by `{bench.command}`.\n")
 
 
 if __name__ == "__main__":
