@@ -16,6 +16,7 @@ import re
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 
+from . import assets
 from .errors import ShadelabError
 
 SCENES_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "scenes")
@@ -153,11 +154,28 @@ def _coerce(value: str):
     return value
 
 
+def user_code_error(path: str, e: BaseException) -> ShadelabError:
+    """One line for an exception raised by a user's scene file: its file, line and error."""
+    same = lambda f: f is not None and os.path.abspath(f) == os.path.abspath(path)
+    line = e.lineno if isinstance(e, SyntaxError) and same(e.filename) else None
+    tb = e.__traceback__
+    while tb is not None:                # the innermost frame in the user's file
+        if same(tb.tb_frame.f_code.co_filename):
+            line = tb.tb_lineno
+        tb = tb.tb_next
+    text = e.msg if isinstance(e, SyntaxError) else str(e)
+    where = f"{path}:{line}" if line else path
+    return ShadelabError(f"{where}: {type(e).__name__}: {' '.join(text.split())}; fix the scene file")
+
+
 def load_python_module(path: str):
     spec = importlib.util.spec_from_file_location(
         "shadelab_scene_" + re.sub(r"\W", "_", os.path.splitext(os.path.basename(path))[0]), path)
     module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    try:
+        spec.loader.exec_module(module)
+    except Exception as e:
+        raise user_code_error(path, e) from None
     return module
 
 
@@ -175,7 +193,12 @@ def scene_dict(path: str, defines: dict[str, str] | None = None) -> dict:
         hint = ", ".join(sig.parameters) or "none"
         raise ShadelabError(f"{path} declares no parameter named {', '.join(unknown)} "
                             f"(its parameters: {hint}); check the -D name")
-    return module.scene(**{k: _coerce(v) for k, v in defines.items()})
+    try:
+        return module.scene(**{k: _coerce(v) for k, v in defines.items()})
+    except ShadelabError:
+        raise
+    except Exception as e:
+        raise user_code_error(path, e) from None
 
 
 class SceneSource:
@@ -192,6 +215,7 @@ class SceneSource:
         self.is_python = self.path.endswith(".py")
         self._dict = None                  # the Python scene's dict, made once for reading
         self._dict_loaded = False
+        self._assets_checked = False
         if not self.is_python:
             with open(self.path, encoding="utf-8", errors="replace") as f:
                 self.text = f.read()
@@ -211,6 +235,13 @@ class SceneSource:
             self._dict = scene_dict(self.path, self.defines)
         return self._dict
 
+    def _check_assets(self, tree) -> None:
+        """Broken meshes and images: one line, no abort; once per source (edited trees name
+        the same files)."""
+        if not self._assets_checked:
+            assets.check_scene(self.path, self.defines, tree if self.is_python else None)
+            self._assets_checked = True
+
     def load(self, tree=None):
         """The Mitsuba scene: as written, or from ``tree`` (an edited `tree`)."""
         import mitsuba as mi
@@ -218,10 +249,12 @@ class SceneSource:
             if tree is None:
                 tree = self.tree(fresh=self._dict_loaded)
                 self._dict_loaded = True
+            self._check_assets(tree)
             try:
                 return mi.load_dict(_without_empty_meshes(tree, self.path))
             except Exception as e:
                 raise ShadelabError(f"{self.path}: {mitsuba_message(e)}") from None
+        self._check_assets(None)
         if tree is None:
             return _load_xml(self.path, self.defines)
         try:
