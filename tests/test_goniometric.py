@@ -187,7 +187,7 @@ def test_spectral_variant(variant):
     ({"theta": "0 90", "phi": "0"}, "needs all of 'theta', 'phi' and 'values'"),
     ({"theta": "0 90", "phi": "0", "values": "0 0"}, "no positive candela"),
     ({"filename": "missing.ies"}, "cannot read IES file"),
-    ({"theta": "0 90", "phi": "0", "values": "1 1", "units": "lux"}, "units must be"),
+    ({"theta": "0 90", "phi": "0", "values": "1 1", "units": "lux"}, "units = 'lux' is unknown"),
 ])
 def test_bad_input_gives_clear_errors(props, message):
     with pytest.raises(Exception, match=message):

@@ -219,4 +219,4 @@ def test_spectral_variant_renders_all_modes(variant):
 def test_unknown_shading_mode_is_a_one_line_error():
     with pytest.raises(Exception) as e:
         mi.load_dict(scene_dict(local(shading="phong"), [meshes.quad_patch(1)]))
-    assert "unknown shading 'phong': use one of pixel, gouraud, flat" in str(e.value)
+    assert "shading = 'phong' is unknown; use one of pixel, gouraud, flat" in str(e.value)

@@ -162,12 +162,12 @@ def test_scalar_render_is_finite(variant, scalar_variant, name):
 
 def _texture_ranges():
     """disney's load-time (min, max) of the base colour and roughness maps of disney_textured."""
-    from shadelab.plugins.bsdfs import disney
+    from shadelab.plugins import params
     folder = os.path.join(scenes.SCENES_DIR, "textures")
     base = mi.load_dict({"type": "bitmap", "filename": os.path.join(folder, "disney_base_color.png")})
     rough = mi.load_dict({"type": "bitmap", "raw": True,
                           "filename": os.path.join(folder, "disney_roughness.png")})
-    return disney._texture_range(base, True) + disney._texture_range(rough, False)
+    return params.texture_range(base) + params.texture_range(rough)
 
 
 def test_scalar_texture_range_equals_llvm(variant):

@@ -19,7 +19,7 @@ from typing import NamedTuple
 import drjit as dr
 import mitsuba as mi
 
-from shadelab.errors import ShadelabError
+from shadelab.plugins.params import Reader, declarations, put_all
 from . import lobes
 
 
@@ -66,29 +66,6 @@ def opaque(value):
     """A literal parameter made opaque: else `x * self.p` resizes it in place (DESIGN)."""
     dr.make_opaque(value)
     return value
-
-
-def check_range(props, name, low, high, why):
-    """ShadelabError when a constant (or a texture's maximum) lies outside [low, high]."""
-    if name not in props:
-        return
-    value = props[name]
-    if isinstance(value, mi.Texture):
-        try:
-            values = [float(value.max())]
-        except RuntimeError:
-            return   # bitmaps do not implement max(): their texels go unchecked
-    elif isinstance(value, (int, float)):
-        values = [float(value)]
-    elif isinstance(value, str):
-        return
-    else:
-        values = [float(v) for v in value]
-    if any(not (low <= v <= high) for v in values):
-        bound = f">= {low:g}" if high == float("inf") else f"in [{low:g}, {high:g}]"
-        shown = ", ".join(f"{v:g}" for v in values)
-        raise ShadelabError(f"{props.plugin_name()} parameter '{name}' = {shown} must be {bound} "
-                            f"({why}): change it")
 
 
 class LobeBSDF(mi.BSDF):
@@ -196,21 +173,21 @@ class PhongFamilyBSDF(LobeBSDF):
     A subclass supplies ``_specular_f(params, wi, wo)`` and ``_sampling_lobe(params, wi)``.
     """
 
+    NAME = "phong"          # the XML type, whose declarations (shadelab.plugins.params) are read
+    PARAMS = declarations(NAME)
+
     def __init__(self, props):
         LobeBSDF.__init__(self, props, n_lobes=1)
-        self.mode = props.get("mode", "physical")
-        if self.mode not in lobes.MODES:
-            raise ShadelabError(f"{props.plugin_name()} parameter 'mode' = '{self.mode}' is unknown: "
-                                f"use 'physical' or 'classic'")
-        check_range(props, "exponent", 0.0, float("inf"), "a cosine power")
-        if self.mode == "physical":
-            for name in ("diffuse_reflectance", "specular_reflectance"):
-                check_range(props, name, 0.0, 1.0, "physical mode conserves energy; "
-                            "mode='classic' takes any value")
-        self.kd = props.get_texture("diffuse_reflectance", 0.5)
-        self.ks = props.get_texture("specular_reflectance", 0.2)
+        read = Reader(props, self.NAME)
+        self.mode = read.value("mode")
+        # Classic mode is no energy-conserving model: any reflectance >= 0.
+        reflectance = {} if self.mode == "physical" else {"high": None}
+        self.kd = read.texture("diffuse_reflectance", **reflectance)
+        self.ks = read.texture("specular_reflectance", **reflectance)
         # Unbounded: an exponent is no reflectance (bitmaps for it need raw=true, linear).
-        self.exponent = props.get_unbounded_texture("exponent", 30.0)
+        self.exponent = read.texture("exponent")
+        # Mitsuba 0.6's fixed share of specular samples; None: from the albedo estimates.
+        self.specular_sampling_weight = read.value("specular_sampling_weight")
 
     def _params(self, si, active):
         return {"kd": self.kd.eval(si, active), "ks": self.ks.eval(si, active),
@@ -222,16 +199,20 @@ class PhongFamilyBSDF(LobeBSDF):
         return lobes.diffuse_f(params["kd"], self.mode), [self._specular_f(params, wi, wo)]
 
     def _mixture(self, params, wi):
-        return channel_mean(self._diffuse_albedo(params)), [self._sampling_lobe(params, wi)]
+        lobe = self._sampling_lobe(params, wi)
+        w = self.specular_sampling_weight
+        if w is None:
+            return channel_mean(self._diffuse_albedo(params)), [lobe]
+        return mi.Float(1.0 - w), [lobe._replace(albedo=mi.Float(w))]
 
     def _diffuse_albedo(self, params):
         # Classic f_d = k_d (no 1/pi) reflects pi k_d.
         return params["kd"] * (dr.pi if self.mode == "classic" else 1.0)
 
     def traverse(self, callback):
-        callback.put("diffuse_reflectance", self.kd, mi.ParamFlags.Differentiable)
-        callback.put("specular_reflectance", self.ks, mi.ParamFlags.Differentiable)
-        callback.put("exponent", self.exponent, mi.ParamFlags.Differentiable)
+        put_all(callback, self.NAME, {"diffuse_reflectance": self.kd,
+                                             "specular_reflectance": self.ks,
+                                             "exponent": self.exponent})
 
     def parameters_changed(self, keys):
         pass

@@ -23,6 +23,8 @@ Front side only; wrap in ``twosided``.
 """
 import mitsuba as mi
 
+from shadelab.plugins.params import declarations
+
 from . import lobes
 
 from ._lobe_bsdf import PhongFamilyBSDF, SamplingLobe, channel_mean
@@ -30,6 +32,9 @@ from ._lobe_bsdf import PhongFamilyBSDF, SamplingLobe, channel_mean
 
 class BlinnPhongBSDF(PhongFamilyBSDF):
     """Blinn-Phong (``mode`` physical or classic); parameters as in the module docstring."""
+
+    NAME = "blinnphong"
+    PARAMS = declarations(NAME)
 
     def _specular_f(self, params, wi, wo):
         return lobes.blinn_phong_specular_f(wi, wo, params["ks"], params["exponent"], self.mode)

@@ -41,19 +41,19 @@ retro-reflection, the sheen and the clearcoat add to the specular (as in Burley 
 """
 import drjit as dr
 import mitsuba as mi
-import numpy as np
 
 from shadelab.errors import ShadelabError
+from shadelab.plugins.params import Reader, declarations, defaults, find, put_all
 from shadelab.plugins.bsdfs.microfacet import (
     D_GGX_aniso, D_GTR1, F_Schlick, F_dielectric, G_Smith_separable, f0_from_eta,
     f_transmission, half_vector, pdf_GTR1, pdf_vndf_GGX, reflect, reflection_jacobian,
     refraction_half_vector, refraction_jacobian, sample_GTR1, sample_vndf_GGX, schlick_weight)
 
-# Parameter defaults, those of Mitsuba's principled, so that a scene can swap the two.
-DEFAULTS = {"base_color": 0.5, "roughness": 0.5, "metallic": 0.0, "specular": 0.5,
-            "spec_tint": 0.0, "anisotropic": 0.0, "sheen": 0.0, "sheen_tint": 0.0,
-            "clearcoat": 0.0, "clearcoat_gloss": 0.0, "subsurface": 0.0}
-FRESNEL_MODES = ("schlick", "dielectric")
+# Parameter defaults (declared in shadelab.plugins.params), those of Mitsuba's principled, so
+# that a scene can swap the two; spec_trans is optional (absent: a BRDF).
+DEFAULTS = {name: value for name, value in defaults("disney").items()
+            if name not in ("spec_trans", "fresnel")}
+FRESNEL_MODES = find("disney", "fresnel").choices
 SCALAR_PARAMS = tuple(k for k in DEFAULTS if k != "base_color")
 
 # Clearcoat: a fixed IOR 1.5 (f0 = 0.04) layer with Smith roughness 0.25 (Burley 2012).
@@ -267,58 +267,6 @@ def lobe_weights(params, cos_i, wavelengths=None):
 # The plugin
 # ---------------------------------------------------------------------------------------
 
-def _check_range(name, lo, hi):
-    if lo < -1e-4 or hi > 1 + 1e-4:
-        bad = lo if lo < 0 else hi
-        raise ShadelabError(f"disney: {name} = {bad:g} is outside [0, 1]; "
-                            f"give {name} a value (or texture) between 0 and 1")
-
-
-def _texture_values(texture, color, uv):
-    """The texture's values (every channel) at the uv points of an n x 2 numpy array."""
-    def lookup(si):
-        if mi.is_spectral:
-            si.wavelengths = mi.Spectrum(450, 520, 590, 660)
-        return texture.eval(si) if color else texture.eval_1(si)
-
-    if dr.is_jit_v(mi.Float):
-        si = dr.zeros(mi.SurfaceInteraction3f, len(uv))
-        si.uv = mi.Point2f(uv[:, 0], uv[:, 1])
-        return np.ravel(np.array(lookup(si)))
-    # Scalar variants take one point per call: about 0.1 s for the 16k points of a bitmap.
-    si = dr.zeros(mi.SurfaceInteraction3f)
-    values = []
-    for u, v in uv:
-        si.uv = mi.Point2f(u, v)
-        values.append(np.ravel(np.array(lookup(si))))
-    return np.concatenate(values)
-
-
-def _texture_range(texture, color):
-    """(min, max) of a texture sampled on a 128 x 128 grid of uv points."""
-    t = np.linspace(0, 1, 128)
-    uv = np.stack(np.meshgrid(t, t), axis=-1).reshape(-1, 2)
-    values = _texture_values(texture, color, uv)
-    return float(values.min()), float(values.max())
-
-
-def _texture(props, name):
-    """props.get_texture with the [0, 1] check, named after the parameter, at load time."""
-    color = name == "base_color"
-    kind = props.type(name) if name in props else None
-    if kind in (mi.Properties.Type.Float, mi.Properties.Type.Integer):
-        value = props.get(name)
-        _check_range(name, value, value)
-    elif kind == mi.Properties.Type.Color:
-        value = props.get(name)
-        _check_range(name, min(value), max(value))
-    texture = props.get_texture(name, DEFAULTS.get(name, 0.0))
-    if kind is not None and kind not in (mi.Properties.Type.Float, mi.Properties.Type.Integer,
-                                         mi.Properties.Type.Color):
-        _check_range(name, *_texture_range(texture, color))
-    return texture
-
-
 # The one flag per component that ctx.is_enabled accepts (it takes no combined flags).
 _LOBE_TYPES = (mi.BSDFFlags.DiffuseReflection, mi.BSDFFlags.GlossyReflection,
                mi.BSDFFlags.GlossyReflection, mi.BSDFFlags.GlossyTransmission)
@@ -332,18 +280,19 @@ def _can_be_positive(props, name):
     return kind not in (mi.Properties.Type.Float, mi.Properties.Type.Integer) or props.get(name) > 0
 
 
-def _eta_texture(props):
+def _eta_texture(read):
     """The ``eta`` parameter (a float > 1, exclusive with ``specular``) as a texture, or None."""
-    if "eta" not in props:
+    if "eta" not in read:
         return None
-    if "specular" in props:
+    if "specular" in read:
         raise ShadelabError("disney: both eta and specular are given; give one of them "
                             "(specular = ((eta-1)/(eta+1))^2 / 0.08)")
-    if props.type("eta") not in (mi.Properties.Type.Float, mi.Properties.Type.Integer) \
-            or props.get("eta") <= 1:
-        raise ShadelabError("disney: eta must be a float > 1 (the interior's IOR relative to "
-                            "the exterior); give e.g. eta = 1.5")
-    return props.get_texture("eta")
+    if read.props.type("eta") not in (mi.Properties.Type.Float, mi.Properties.Type.Integer) \
+            or not read.props.get("eta") > 1:
+        raise ShadelabError(f"disney: eta must be a float > 1 (the interior's IOR relative to "
+                            f"the exterior), not {read.props.get('eta')}; give e.g. eta = 1.5")
+    read.check("eta")
+    return read.props.get_texture("eta")
 
 
 class DisneyBSDF(mi.BSDF):
@@ -375,21 +324,24 @@ class DisneyBSDF(mi.BSDF):
     it is one-sided: zero below the surface.
     """
 
+    PARAMS = declarations("disney")
+
     def __init__(self, props):
         mi.BSDF.__init__(self, props)
         if "flatness" in props:
             raise ShadelabError("disney: parameter 'flatness' is not supported: "
                                 "disney calls it subsurface")
-        self.fresnel = props.get("fresnel", "schlick")
-        _with_defaults({"fresnel": self.fresnel})
-        eta = _eta_texture(props)
-        self.textures = {name: _texture(props, name) for name in DEFAULTS
+        read = Reader(props, "disney")
+        self.fresnel = read.value("fresnel")
+        eta = _eta_texture(read)
+        self.textures = {name: read.texture(name) for name in DEFAULTS
                          if not (name == "specular" and eta is not None)}
         if eta is not None:
             self.textures["eta"] = eta
+        read.check("spec_trans")
         self.has_spec_trans = _can_be_positive(props, "spec_trans")
         if self.has_spec_trans:
-            self.textures["spec_trans"] = _texture(props, "spec_trans")
+            self.textures["spec_trans"] = read.texture("spec_trans")
 
         glossy = mi.BSDFFlags.GlossyReflection | mi.BSDFFlags.FrontSide
         if "anisotropic" in props:
@@ -531,8 +483,7 @@ class DisneyBSDF(mi.BSDF):
         return p["base_color"] * (1 - p["metallic"])
 
     def traverse(self, callback):
-        for name, texture in self.textures.items():
-            callback.put(name, texture, mi.ParamFlags.Differentiable)
+        put_all(callback, "disney", self.textures)
 
     def to_string(self):
         return f"DisneyBSDF[fresnel={self.fresnel}, {', '.join(self.textures)}]"

@@ -34,19 +34,26 @@ itself, max(0, l.C.e)^p = |C e|^p max(0, l.a)^p. Per-channel C and p are sampled
 their luminance-weighted mean (the pdf uses the same mean, so sampling stays consistent).
 Mixture weights are the lobes' albedo estimates k_s |C e|^p 2 pi / (p + 1) a.z.
 """
+import math
 import re
 
 import drjit as dr
 import mitsuba as mi
+import numpy as np
 
 from shadelab.errors import ShadelabError
+from shadelab.plugins.params import Reader, check_values, declarations, put_all
 
 from . import lobes
 
-from ._lobe_bsdf import LobeBSDF, SamplingLobe, channel_mean, check_range, opaque
+from ._lobe_bsdf import LobeBSDF, SamplingLobe, channel_mean, opaque
 
 _LOBE_KEY = re.compile(r"lobe(\d+)_(\w+)$")
-_LOBE_FIELDS = ("ks", "cx", "cy", "cz", "matrix", "exponent")
+# ks, cx, cy, cz, matrix, exponent: the lobe{i}_ templates of the declarations.
+_LOBE_FIELDS = tuple(p.name[len("lobe{i}_"):] for p in declarations("lafortune")
+                     if p.name.startswith("lobe{i}_"))
+# log(FLT_MAX): |C e|^p above exp(this) is infinite in float32.
+_LOG_FLOAT32_MAX = 88.7
 
 
 def _luminance(value):
@@ -57,14 +64,17 @@ def _luminance(value):
 class LafortuneBSDF(LobeBSDF):
     """Lafortune's generalised cosine lobes; parameters as in the module docstring."""
 
+    NAME = "lafortune"
+    PARAMS = declarations(NAME)
+
     def __init__(self, props):
         indices = self._lobe_indices(props)
         LobeBSDF.__init__(self, props, n_lobes=len(indices))
-        check_range(props, "diffuse_reflectance", 0.0, 1.0, "a reflectance")
-        self.kd = props.get_texture("diffuse_reflectance", 0.5)
+        read = Reader(props, self.NAME)
+        self.kd = read.texture("diffuse_reflectance")
         # The user's indices, kept so that traverse names lobe2 "lobe2_*" even without a lobe1.
         self.lobe_indices = indices
-        self.lobes = [self._read_lobe(props, i) for i in indices]
+        self.lobes = [self._read_lobe(read, i) for i in indices]
 
     # -- loading ----------------------------------------------------------------------
     @staticmethod
@@ -80,46 +90,69 @@ class LafortuneBSDF(LobeBSDF):
             indices.add(int(match.group(1)))
         return sorted(indices)
 
-    def _read_lobe(self, props, i):
+    def _read_lobe(self, read, i):
         name = f"lobe{i}"
-        diagonal = [f"{name}_{c}" in props for c in ("cx", "cy", "cz")]
-        has_matrix = f"{name}_matrix" in props
+        diagonal = [f"{name}_{c}" in read for c in ("cx", "cy", "cz")]
+        has_matrix = f"{name}_matrix" in read
         if has_matrix == any(diagonal) or not (has_matrix or all(diagonal)):
             raise ShadelabError(f"lafortune lobe {i} needs either all of {name}_cx, {name}_cy, "
                                 f"{name}_cz or a {name}_matrix (nine floats), not both")
-        if f"{name}_exponent" not in props:
+        if f"{name}_exponent" not in read:
             raise ShadelabError(f"lafortune lobe {i} has no {name}_exponent: add one (e.g. 20)")
-        check_range(props, f"{name}_exponent", 0.0, float("inf"), "a cosine power")
-        check_range(props, f"{name}_ks", 0.0, float("inf"), "a lobe weight")
-        lobe = {"ks": props.get_unbounded_texture(f"{name}_ks", 1.0),
-                "exponent": self._coefficient(props, f"{name}_exponent")}
+        lobe = {"ks": read.texture(f"{name}_ks"),
+                "exponent": self._coefficient(read, f"{name}_exponent")}
         if has_matrix:
-            lobe["matrix"] = self._matrix(props[f"{name}_matrix"], f"{name}_matrix")
+            lobe["matrix"] = self._matrix(read, f"{name}_matrix")
         else:
             for c in ("cx", "cy", "cz"):
-                lobe[c] = self._coefficient(props, f"{name}_{c}")
+                lobe[c] = self._coefficient(read, f"{name}_{c}")
+        self._check_overflow(read.props, name, has_matrix)
         return lobe
 
     @staticmethod
-    def _coefficient(props, key):
+    def _check_overflow(props, name, has_matrix):
+        """Refuse a lobe whose largest value |C e|^p is infinite in float32."""
+        def floats(key):
+            value = props[key]
+            return [float(value)] if isinstance(value, (int, float)) else [float(v) for v in value]
+        if has_matrix:
+            m = np.array([float(v) for v in str(props[f"{name}_matrix"]).replace(",", " ").split()])
+            norm = float(np.linalg.norm(m.reshape(3, 3), 2))     # max |C e| over unit e
+        else:
+            norm = max(abs(v) for c in ("cx", "cy", "cz") for v in floats(f"{name}_{c}"))
+        p = max(floats(f"{name}_exponent"))
+        if norm > 1 and p * math.log(norm) > _LOG_FLOAT32_MAX:
+            limit = math.exp(_LOG_FLOAT32_MAX / p)
+            raise ShadelabError(f"lafortune: {name} has |C e|^p up to {norm:g}^{p:g}, beyond float32 "
+                                f"(3.4e38); scale C down to |C| <= {limit:.3g} and multiply "
+                                f"{name}_ks by the factor^p")
+
+    @staticmethod
+    def _coefficient(read, key):
         """A float or RGB property as an opaque mi.Float / mi.Color3f (luminance if spectral)."""
-        value = props[key]
+        read.check(key)
+        value = read.props[key]
         if isinstance(value, (int, float)):
             return opaque(mi.Float(value))
+        if read.props.type(key) != mi.Properties.Type.Color:
+            raise ShadelabError(f"lafortune: {key} must be a float or an RGB triple "
+                                f"(<float> or <rgb>), not a {read.props.type(key).name.lower()}")
         rgb = mi.ScalarColor3f([float(v) for v in value])
         if mi.is_rgb:
             return opaque(mi.Color3f(rgb))
         return opaque(mi.Float(mi.luminance(rgb)))
 
     @staticmethod
-    def _matrix(text, key):
+    def _matrix(read, key):
+        text = read.props[key]
         try:
             values = [float(v) for v in str(text).replace(",", " ").split()]
         except ValueError:
             values = []
         if len(values) != 9:
-            raise ShadelabError(f"lafortune parameter '{key}' = '{text}' must be nine floats, "
+            raise ShadelabError(f"lafortune: {key} = '{text}' must be nine floats, "
                                 f"row by row (e.g. \"-1 0 0  0 -1 0  0 0 1\")")
+        check_values("lafortune", read.param(key), key, values, "a matrix entry")
         return opaque(mi.Matrix3f(*values))
 
     # -- the model --------------------------------------------------------------------
@@ -154,11 +187,10 @@ class LafortuneBSDF(LobeBSDF):
 
     # -- parameters -------------------------------------------------------------------
     def traverse(self, callback):
-        callback.put("diffuse_reflectance", self.kd, mi.ParamFlags.Differentiable)
+        held = {"diffuse_reflectance": self.kd}
         for i, lobe in zip(self.lobe_indices, self.lobes):
-            for field in _LOBE_FIELDS:
-                if field in lobe:
-                    callback.put(f"lobe{i}_{field}", lobe[field], mi.ParamFlags.Differentiable)
+            held.update({f"lobe{i}_{field}": lobe[field] for field in _LOBE_FIELDS if field in lobe})
+        put_all(callback, self.NAME, held)
 
     def parameters_changed(self, keys):
         pass

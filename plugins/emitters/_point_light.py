@@ -28,6 +28,7 @@ import mitsuba as mi
 import numpy as np
 
 from shadelab.errors import ShadelabError
+from shadelab.plugins.params import Reader, put_all
 
 
 # The variant's float32 epsilon (dr.epsilon takes only Dr.Jit types, and mi.Float is a
@@ -66,7 +67,11 @@ def light_to_world(props, name: str):
     """The light's local-to-world transform: ``to_world``, or ``position`` (+ ``target``, ``up``).
 
     With ``position`` alone the light points down (-z in world), the usual ceiling lamp.
+    Every placement value is checked finite (shadelab.plugins.params).
     """
+    read = Reader(props, name)
+    for key in ("position", "target", "up", "to_world"):
+        read.check(key)
     if "position" in props:
         if "to_world" in props:
             raise ShadelabError(f"{name}: give either 'to_world' or 'position'/'target', not both")
@@ -179,7 +184,7 @@ class PointLight(mi.Emitter):
     def __init__(self, props, name: str):
         mi.Emitter.__init__(self, props)
         self.m_flags = mi.EmitterFlags.DeltaPosition
-        self.m_intensity = props.get_emissive_texture("intensity", 1.0)
+        self.m_intensity = Reader(props, name).spectrum("intensity", default=1.0)
         if self.m_intensity.is_spatially_varying():
             raise ShadelabError(f"{name}: 'intensity' must be a spectrum or RGB value, not a bitmap")
         self.m_to_world_scalar = light_to_world(props, name)
@@ -227,4 +232,4 @@ class PointLight(mi.Emitter):
         return mi.ScalarBoundingBox3f(self.m_to_world_scalar.translation())
 
     def traverse(self, callback):
-        callback.put("intensity", self.m_intensity, mi.ParamFlags.Differentiable)
+        put_all(callback, self.NAME, {"intensity": self.m_intensity})

@@ -37,7 +37,7 @@ import math
 import drjit as dr
 import mitsuba as mi
 
-from shadelab.errors import ShadelabError
+from shadelab.plugins.params import Reader, declarations, put_all
 
 from . import _point_light as pl
 
@@ -122,16 +122,14 @@ def flux(cutoff_angle_deg: float, exponent: float, intensity: float = 1.0) -> fl
 class CosSpot(pl.PointLight):
     """Spot light with the course's (cos^n alpha - cos theta) / (1 - cos theta) falloff."""
 
+    NAME = "cosspot"
+    PARAMS = declarations(NAME)
+
     def __init__(self, props):
-        pl.PointLight.__init__(self, props, "cosspot")
-        exponent = float(props.get("exponent", 1.0))
-        cutoff = float(props.get("cutoff_angle", 30.0))
-        if not exponent >= 0:
-            raise ShadelabError(f"cosspot: exponent must be >= 0 (got {exponent})")
-        if not 0 < cutoff <= 90:
-            raise ShadelabError(f"cosspot: cutoff_angle must be in (0, 90] degrees (got {cutoff})")
-        self.m_exponent = mi.Float(exponent)
-        self.m_cutoff_angle = mi.Float(cutoff)
+        pl.PointLight.__init__(self, props, self.NAME)
+        read = Reader(props, self.NAME)
+        self.m_exponent = mi.Float(read.value("exponent"))
+        self.m_cutoff_angle = mi.Float(read.value("cutoff_angle"))
         dr.make_opaque(self.m_exponent, self.m_cutoff_angle)
 
     def _cone(self):
@@ -150,8 +148,8 @@ class CosSpot(pl.PointLight):
 
     def traverse(self, callback):
         pl.PointLight.traverse(self, callback)
-        callback.put("exponent", self.m_exponent, mi.ParamFlags.Differentiable)
-        callback.put("cutoff_angle", self.m_cutoff_angle, mi.ParamFlags.Differentiable)
+        put_all(callback, self.NAME, {"exponent": self.m_exponent,
+                                      "cutoff_angle": self.m_cutoff_angle})
 
     def parameters_changed(self, keys):
         dr.make_opaque(self.m_exponent, self.m_cutoff_angle)

@@ -46,6 +46,7 @@ import mitsuba as mi
 import numpy as np
 
 from shadelab.errors import ShadelabError
+from shadelab.plugins.params import Reader, declarations
 
 from . import _point_light as pl
 from . import ies
@@ -125,13 +126,15 @@ def _angles(d):
 class Goniometric(pl.PointLight):
     """Point light with a tabulated (IES) intensity distribution, bilinearly interpolated."""
 
+    NAME = "goniometric"
+    PARAMS = declarations(NAME)
+
     def __init__(self, props):
-        pl.PointLight.__init__(self, props, "goniometric")
+        pl.PointLight.__init__(self, props, self.NAME)
         photometry = self._photometry(props)
-        units = props.get("units", "candela")
-        if units not in ("candela", "watts"):
-            raise ShadelabError(f"goniometric: units must be 'candela' or 'watts', not '{units}'")
-        scale = float(props.get("scale", 1.0)) / (LUMENS_PER_WATT if units == "watts" else 1.0)
+        read = Reader(props, self.NAME)
+        units = read.value("units")
+        scale = read.value("scale") / (LUMENS_PER_WATT if units == "watts" else 1.0)
         theta, phi, values = full_table(photometry)
         flux = cell_flux(theta, phi, values)
         if not flux.sum() > 0:

@@ -15,8 +15,9 @@ import drjit as dr
 import mitsuba as mi
 
 from shadelab.errors import ShadelabError
+from shadelab.plugins.params import Reader, declarations, find
 
-FOG_MODES = ("linear", "exp", "exp2")
+FOG_MODES = find("fog", "mode").choices
 
 
 def fog_linear(z, z_f, z_b, s_f, s_b):
@@ -88,6 +89,8 @@ class FogIntegrator(mi.SamplingIntegrator):
         </integrator>
     """
 
+    PARAMS = declarations("fog")
+
     def __init__(self, props):
         super().__init__(props)
         nested = [props[name] for name in props.keys() if isinstance(props[name], mi.SamplingIntegrator)]
@@ -95,21 +98,15 @@ class FogIntegrator(mi.SamplingIntegrator):
             raise ShadelabError(f"fog: needs exactly one nested <integrator> (got {len(nested)}): "
                                 "put the integrator to be fogged inside <integrator type=\"fog\">")
         self.nested = nested[0]
-        self.mode = props.get("mode", "linear")
-        if self.mode not in FOG_MODES:
-            raise ShadelabError(f"fog: unknown mode '{self.mode}': use one of {', '.join(FOG_MODES)}")
-        self.z_f = float(props.get("z_f", 0.0))
-        self.z_b = float(props.get("z_b", 10.0))
-        self.s_f = float(props.get("s_f", 1.0))
-        self.s_b = float(props.get("s_b", 0.0))
-        self.density = float(props.get("density", 0.1))
+        read = Reader(props, "fog")
+        self.mode = read.value("mode")
+        self.z_f, self.z_b = read.value("z_f"), read.value("z_b")
+        self.s_f, self.s_b = read.value("s_f"), read.value("s_b")
+        self.density = read.value("density")
         if self.mode == "linear" and not self.z_f < self.z_b:
-            raise ShadelabError(f"fog: z_f={self.z_f} must be less than z_b={self.z_b}: the front plane lies nearer the eye")
-        if not (0.0 <= self.s_f <= 1.0 and 0.0 <= self.s_b <= 1.0):
-            raise ShadelabError(f"fog: s_f={self.s_f}, s_b={self.s_b} must lie in [0, 1]")
-        if self.density < 0.0:
-            raise ShadelabError(f"fog: density {self.density} must be >= 0")
-        self.color = props.get_emissive_texture("color") if "color" in props else None
+            raise ShadelabError(f"fog: z_f={self.z_f:g} must be less than z_b={self.z_b:g}: the front "
+                                f"plane lies nearer the eye; give e.g. z_f=0, z_b=10")
+        self.color = read.spectrum("color")
 
     def factor(self, z):
         """s(z) for this fog's mode and parameters (z may be +inf: the background)."""

@@ -8,10 +8,10 @@ from __future__ import annotations
 import drjit as dr
 import mitsuba as mi
 
-from shadelab.errors import ShadelabError
+from shadelab.plugins.params import Reader, declarations, find
 from shadelab.plugins.integrators._lighting import make_point, shade_point, shading_frame, visible_emission
 
-SHADING_MODES = ("pixel", "gouraud", "flat")
+SHADING_MODES = find("local", "shading").choices
 
 
 def barycentrics(prim_uv):
@@ -134,15 +134,16 @@ class LocalIntegrator(mi.SamplingIntegrator):
         </integrator>
     """
 
+    PARAMS = declarations("local")
+
     def __init__(self, props):
         super().__init__(props)
-        self.shading = props.get("shading", "pixel")
-        if self.shading not in SHADING_MODES:
-            raise ShadelabError(f"local: unknown shading '{self.shading}': use one of {', '.join(SHADING_MODES)}")
-        self.shadows = bool(props.get("shadows", True))
-        self.two_sided = bool(props.get("two_sided", False))
-        self.normalize_normals = bool(props.get("normalize_normals", True))
-        self.ambient = props.get_emissive_texture("ambient") if "ambient" in props else None
+        read = Reader(props, "local")
+        self.shading = read.value("shading")
+        self.shadows = read.value("shadows")
+        self.two_sided = read.value("two_sided")
+        self.normalize_normals = read.value("normalize_normals")
+        self.ambient = read.spectrum("ambient")
         self._warned_non_mesh = False
 
     def _shade(self, scene, sampler, si, bsdf, scale, active):
