@@ -93,7 +93,7 @@ _PHONG_FAMILY = (
     _p("specular_reflectance", "texture", 0.0, 1.0, 0.2, True,
        "k_s, the specular reflectance (mode classic: any value >= 0)"),
     _p("exponent", "texture", 0.0, None, 30.0, True,
-       "the cosine power (float, or a bitmap with raw=true)"),
+       "the cosine power; a float, or a bitmap with raw=true"),
     _p("mode", "string", None, None, "physical", False,
        "physical: normalised, reciprocal; classic: the course formula without 1/pi",
        ("physical", "classic")),
@@ -242,8 +242,9 @@ def refuse(plugin: str, param: Param, name: str, shown: str, problem: str) -> Sh
         example = next((v for v in (1.0, 0.0, (param.low or 0.0) + 1.0) if param.allows(v)), 1.0)
     if isinstance(example, float):
         example = _fmt(example)
-    return ShadelabError(f"{plugin}: {name} = {shown} {problem}; {name} ({param.doc}) takes "
-                         f"{allowed_text(param)}: give e.g. {example}")
+    doc = f" ({name}: {param.doc})" if param.doc else ""
+    return ShadelabError(f"{plugin}: {name} = {shown} {problem}; {name} takes "
+                         f"{allowed_text(param)}: give e.g. {example}{doc}")
 
 
 def check_values(plugin: str, param: Param, name: str, values, what: str = "",
@@ -265,10 +266,13 @@ def check_values(plugin: str, param: Param, name: str, values, what: str = "",
         raise refuse(plugin, param, name, _fmt(values[inf][0]) + suffix, "is not finite")
     slack = tolerance * max(1.0, abs(param.high or 0.0), abs(param.low or 0.0))
     lo, hi = values.min(), values.max()
+    problem = (f"is outside {param.range_text()}" if None not in (param.low, param.high) else
+               "is negative" if param.low == 0 and not param.low_open else
+               f"is not {param.range_text()}")
     if param.low is not None and (lo <= param.low if param.low_open else lo < param.low - slack):
-        raise refuse(plugin, param, name, _fmt(lo) + suffix, f"is outside {param.range_text()}")
+        raise refuse(plugin, param, name, _fmt(lo) + suffix, problem)
     if param.high is not None and hi > param.high + slack:
-        raise refuse(plugin, param, name, _fmt(hi) + suffix, f"is outside {param.range_text()}")
+        raise refuse(plugin, param, name, _fmt(hi) + suffix, problem)
 
 
 def texture_values(texture, uv) -> np.ndarray:

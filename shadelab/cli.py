@@ -10,7 +10,7 @@ import importlib
 import pkgutil
 import sys
 
-from .errors import ShadelabError
+from .errors import unwrap_plugin_error
 
 EXIT_USAGE = 2
 DESCRIPTION = ("Physically based rendering with the lighting models, lights and shading "
@@ -57,10 +57,11 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_USAGE
     try:
         return int(args._run(args) or 0)
-    except ShadelabError as e:
-        if args.debug:
+    except Exception as e:           # a ShadelabError, or one Mitsuba wrapped in its own error
+        error = unwrap_plugin_error(e)
+        if error is None or args.debug:
             raise
-        print(f"shadelab {args.command}: error: {e}", file=sys.stderr)
+        print(f"shadelab {args.command}: error: {error}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
         print(f"shadelab {args.command}: interrupted; nothing was written", file=sys.stderr)

@@ -1,4 +1,8 @@
 """The one exception type that reaches a user as a single line (CLI exit code 2)."""
+from __future__ import annotations
+
+import os
+import re
 
 
 class ShadelabError(Exception):
@@ -7,3 +11,70 @@ class ShadelabError(Exception):
     The message is one line: what is wrong and what to do about it. The CLI prints it
     without a traceback (unless ``--debug``) and exits with status 2.
     """
+
+
+# A Python exception raised in a plugin's constructor reaches Python again as Mitsuba's
+# RuntimeError (or as the ShadelabError scenes.py makes of that text), its message the
+# whole Python traceback; its last line is "ShadelabError: <message>".
+_WRAPPED = re.compile(r"(?:shadelab\.errors\.)?ShadelabError: ")
+# Where Mitsuba's XML parser was: "At FILE (line 9, col 6): failed to instantiate ...";
+# older messages say "while loading FILE (at line 9)".
+_LOCATION = (re.compile(r"At (?P<file>.+?) \(line (?P<line>\d+), col \d+\)"),
+             re.compile(r"while loading (?P<file>.+?) \(at line (?P<line>\d+)\)"))
+# The parameter a shadelab refusal names: "phong: exponent = inf ...".
+_PARAMETER = re.compile(r"^\w+: (?P<name>\w+) = ")
+
+
+def _parameter_line(path: str, line: int, name: str) -> int:
+    """The line of ``name="NAME"`` inside the object Mitsuba located at ``line``, else ``line``.
+
+    Mitsuba reports the line of the object (the <bsdf>); the user wants the property's line.
+    The search stops at the object's first closing tag at the same depth.
+    """
+    try:
+        with open(path, encoding="utf-8", errors="replace") as f:
+            lines = f.read().splitlines()
+    except OSError:
+        return line
+    depth = 0
+    for number in range(line, min(len(lines), line + 500) + 1):
+        text = lines[number - 1]
+        if f'name="{name}"' in text or f"name='{name}'" in text:
+            return number
+        depth += len(re.findall(r"<(?![/!?])[^>]*[^/]>", text)) - len(re.findall(r"</", text))
+        if depth <= 0 and number > line:
+            break
+    return line
+
+
+def unwrap_plugin_error(error: BaseException) -> ShadelabError | None:
+    """The ShadelabError a plugin raised, from whatever Mitsuba wrapped around it.
+
+    Returns a ShadelabError whose message is the plugin's own line, prefixed with
+    ``FILE:LINE:`` when Mitsuba's XML parser said where it was (the line of the parameter
+    when it can be found in the file); the error itself for a plain ShadelabError; None
+    for an exception that carries no ShadelabError (a bug: the caller re-raises it).
+    """
+    chain, seen = [], set()
+    while error is not None and id(error) not in seen:   # traced errors keep theirs in __cause__
+        chain.append(error)
+        seen.add(id(error))
+        error = error.__cause__ or error.__context__
+    for e in chain:
+        text = str(e)
+        found = list(_WRAPPED.finditer(text))
+        if not found:
+            if isinstance(e, ShadelabError):
+                return e
+            continue
+        message = " ".join(text[found[-1].end():].split())
+        for pattern in _LOCATION:
+            where = list(pattern.finditer(text[:found[-1].start()]))
+            if where:
+                path, line = where[-1].group("file"), int(where[-1].group("line"))
+                named = _PARAMETER.match(message)
+                if named and os.path.isfile(path):
+                    line = _parameter_line(path, line, named.group("name"))
+                return ShadelabError(f"{path}:{line}: {message}")
+        return ShadelabError(message)
+    return None

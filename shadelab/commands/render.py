@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import os
 
-from .. import imageio, planner, render as pipeline, scenes
+from .. import imageio, planner, render as pipeline, scenes, validate
 from ._common import activate, add_scene_arguments, parse_defines, parse_resolution, positive_int
 
 NAME = "render"
@@ -68,6 +68,7 @@ def run(args) -> int:
     stem = imageio.output_stem(args.output or default_output(args.scene))
     imageio.check_writable(stem)                  # fail before a long render, not after
     scene, variant, note = load_for_render(args, defines)
+    validate.check_scene(scene)                   # built-in plugins' NaN / negative light
     if resolution:
         scenes.set_resolution(scene, *resolution)
     if args.deferred:
