@@ -390,7 +390,7 @@ class Reader:
         elif kind == T.Color:
             check_values(self.plugin, param, name, [float(v) for v in value])
         elif kind == T.Spectrum:
-            what = "a uniform spectrum" if value.is_uniform else "a spectrum's value"
+            what = "a uniform spectrum" if value.is_uniform() else "a spectrum's value"
             check_values(self.plugin, param, name, list(value.values), what)
         elif kind == T.Vector:
             check_values(self.plugin, param, name, [float(v) for v in value])

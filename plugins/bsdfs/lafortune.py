@@ -114,6 +114,7 @@ class LafortuneBSDF(LobeBSDF):
         """Refuse a lobe whose largest value |C e|^p is infinite in float32."""
         def floats(key):
             value = props[key]
+            value = getattr(value, "values", value)          # a <spectrum>'s values
             return [float(value)] if isinstance(value, (int, float)) else [float(v) for v in value]
         if has_matrix:
             m = np.array([float(v) for v in str(props[f"{name}_matrix"]).replace(",", " ").split()])
@@ -131,12 +132,15 @@ class LafortuneBSDF(LobeBSDF):
     def _coefficient(read, key):
         """A float or RGB property as an opaque mi.Float / mi.Color3f (luminance if spectral)."""
         read.check(key)
-        value = read.props[key]
+        value, kind = read.props[key], read.props.type(key)
+        if kind == mi.Properties.Type.Spectrum and value.is_uniform():
+            value = value.values[0]          # <spectrum value="-1"/>: a plain coefficient
         if isinstance(value, (int, float)):
             return opaque(mi.Float(value))
-        if read.props.type(key) != mi.Properties.Type.Color:
-            raise ShadelabError(f"lafortune: {key} must be a float or an RGB triple "
-                                f"(<float> or <rgb>), not a {read.props.type(key).name.lower()}")
+        if kind != mi.Properties.Type.Color:
+            raise ShadelabError(f"lafortune: {key} must be a float or an RGB triple (<float>, <rgb> "
+                                f"or a one-value <spectrum>), not a {kind.name.lower()}: signed "
+                                f"coefficients have no spectrum")
         rgb = mi.ScalarColor3f([float(v) for v in value])
         if mi.is_rgb:
             return opaque(mi.Color3f(rgb))
