@@ -260,19 +260,19 @@ def check_values(plugin: str, param: Param, name: str, values, what: str = "",
     suffix = f" ({what})" if what else ""
     nan = np.isnan(values)
     if nan.any():
-        raise refuse(plugin, param, name, "nan" + suffix, "is not a number")
+        raise refuse(plugin, param, name, "nan", "is not a number" + suffix)
     inf = np.isinf(values)
     if inf.any():
-        raise refuse(plugin, param, name, _fmt(values[inf][0]) + suffix, "is not finite")
+        raise refuse(plugin, param, name, _fmt(values[inf][0]), "is not finite" + suffix)
     slack = tolerance * max(1.0, abs(param.high or 0.0), abs(param.low or 0.0))
     lo, hi = values.min(), values.max()
     problem = (f"is outside {param.range_text()}" if None not in (param.low, param.high) else
                "is negative" if param.low == 0 and not param.low_open else
                f"is not {param.range_text()}")
     if param.low is not None and (lo <= param.low if param.low_open else lo < param.low - slack):
-        raise refuse(plugin, param, name, _fmt(lo) + suffix, problem)
+        raise refuse(plugin, param, name, _fmt(lo), problem + suffix)
     if param.high is not None and hi > param.high + slack:
-        raise refuse(plugin, param, name, _fmt(hi) + suffix, problem)
+        raise refuse(plugin, param, name, _fmt(hi), problem + suffix)
 
 
 def texture_values(texture, uv) -> np.ndarray:
@@ -340,14 +340,36 @@ def _parameter_values(obj):
     return np.concatenate(found) if found else np.zeros(0)
 
 
+def _stores_values(texture) -> bool:
+    """Whether a texture's traversed data are its values: bitmaps and constants in RGB and
+    monochrome variants (spectral ones store upsampling coefficients instead)."""
+    import mitsuba as mi
+    return not mi.is_spectral and ("Bitmap" in texture.class_name()
+                                   or not texture.is_spatially_varying())
+
+
 def check_texture(plugin: str, param: Param, name: str, texture) -> None:
-    """Refuse a texture whose parameters are not finite or whose values leave the range."""
+    """Refuse a texture whose parameters are not finite or whose values leave the range.
+
+    Bitmaps and constants are checked on their data (every texel, no kernel); 8-bit texels
+    decode into [0, 1] and need no range check where [0, 1] is allowed. Other textures
+    (checkerboard, ...) and spectral variants are evaluated (texture_samples).
+    """
+    import mitsuba as mi
     kind = texture.class_name()
     label = "a bitmap texture's texel" if "Bitmap" in kind else f"a {kind} texture's value"
     # The raw data first: a NaN texel of a bitmap nested in a checkerboard is found here
     # even where the evaluation grid does not fall on it.
     raw = _parameter_values(texture)
     check_values(plugin, dataclasses.replace(param, low=None, high=None), name, raw, label)
+    stored, key = mi.traverse(texture), "data" if "Bitmap" in kind else "value"
+    if _stores_values(texture) and key in stored.keys():
+        data = np.asarray(stored[key])
+        if data.dtype.kind == "f":
+            check_values(plugin, param, name, data, label, TEXTURE_TOLERANCE)
+            return
+        if param.allows(0.0) and param.allows(1.0):
+            return
     check_values(plugin, param, name, texture_samples(texture), label, TEXTURE_TOLERANCE)
 
 

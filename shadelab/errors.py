@@ -23,6 +23,8 @@ _LOCATION = (re.compile(r"At (?P<file>.+?) \(line (?P<line>\d+), col \d+\)"),
              re.compile(r"while loading (?P<file>.+?) \(at line (?P<line>\d+)\)"))
 # The parameter a shadelab refusal names: "phong: exponent = inf ...".
 _PARAMETER = re.compile(r"^\w+: (?P<name>\w+) = ")
+# The scene file scenes.py puts in front of Mitsuba's text (a Python scene has no line).
+_SCENE_FILE = re.compile(r"^(?P<file>\S+\.(?:py|xml)): ")
 
 
 def _parameter_line(path: str, line: int, name: str) -> int:
@@ -76,5 +78,6 @@ def unwrap_plugin_error(error: BaseException) -> ShadelabError | None:
                 if named and os.path.isfile(path):
                     line = _parameter_line(path, line, named.group("name"))
                 return ShadelabError(f"{path}:{line}: {message}")
-        return ShadelabError(message)
+        scene = _SCENE_FILE.match(text)
+        return ShadelabError(f"{scene.group('file')}: {message}" if scene else message)
     return None

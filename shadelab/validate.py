@@ -44,15 +44,20 @@ def check_object(obj, kind: str) -> None:
         check_values(_label(obj, kind), _RADIANCE if radiant else _FINITE, name, values)
 
 
-def check_scene(scene) -> None:
-    """ShadelabError on the first emitter or BSDF of ``scene`` with a value it cannot render.
+def _is_shadelab(obj) -> bool:
+    """shadelab's own plugins validated their parameters while loading."""
+    return type(obj).__module__.startswith("shadelab.plugins.")
 
-    Costs one traverse per emitter and BSDF (microseconds for constants; an environment
-    map's texels are read once, about 1 ms per megapixel).
+
+def check_scene(scene) -> None:
+    """ShadelabError on the first built-in emitter or BSDF of ``scene`` with a value it
+    cannot render.
+
+    Costs one traverse per built-in emitter and BSDF (about 0.1 ms each; an environment
+    map's texels are read once, a few ms per megapixel).
     """
-    for emitter in scene.emitters():
-        check_object(emitter, "emitter")
-    for shape in scene.shapes():
-        bsdf = shape.bsdf()
-        if bsdf is not None:
-            check_object(bsdf, "bsdf")
+    objects = [("emitter", e) for e in scene.emitters()]
+    objects += [("bsdf", shape.bsdf()) for shape in scene.shapes() if shape.bsdf() is not None]
+    for kind, obj in objects:
+        if not _is_shadelab(obj):
+            check_object(obj, kind)

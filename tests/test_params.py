@@ -423,3 +423,39 @@ def test_validate_refuses_builtin_emitters_but_not_valid_scenes():
     validate.check_scene(scenes.load_scene("lights_point", {}))
     with pytest.raises(shadelab.ShadelabError, match="intensity = inf is not finite"):
         validate.check_scene(scenes.load_scene("lights_point", {"intensity": "inf"}))
+
+
+def test_python_scene_error_names_the_file(tmp_path, capsys):
+    from shadelab import cli
+    path = tmp_path / "my_scene.py"
+    path.write_text('def scene(e=30.0):\n    return {"type": "scene", "s": {"type": "sphere", '
+                    '"bsdf": {"type": "phong", "exponent": e}}}\n')
+    assert cli.main(["render", str(path), "-D", "e=nan", "--full", "-o", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"shadelab render: error: {path}: phong: exponent = nan is not a number")
+    assert len(err.splitlines()) == 1
+
+
+@pytest.mark.parametrize("form", ["spectrum-pairs", "spectrum-file", "checkerboard"])
+def test_forms_are_validated_in_spectral_variants(tmp_path, variant, form):
+    """Spectral variants store upsampling coefficients, not values: textures are evaluated."""
+    variant("llvm_ad_spectral")
+    (tmp_path / "sub").mkdir()
+    table = {f: (g, b) for f, g, b in forms(tmp_path / "sub", "diffuse_reflectance", 0.4, "1.5")}
+    good, bad = table[form]
+    assert mi.load_string(_bsdf_scene("phong", "", good)) is not None
+    with pytest.raises(Exception) as e:
+        mi.load_string(_bsdf_scene("phong", "", bad))
+    assert "phong: diffuse_reflectance = 1.5 is outside [0, 1]" in str(errors.unwrap_plugin_error(e.value))
+
+
+def test_spectral_bitmaps_are_upsampled_into_range(tmp_path, variant):
+    """A bitmap's RGB texels become spectra when it loads in a spectral variant: Mitsuba's
+    upsampling clamps them into [0, 1] and turns a NaN texel into a finite colour, so what
+    the validator sees (and the render uses) is in range; the RGB variants check the texels."""
+    variant("llvm_ad_spectral")
+    for texel in (1.5, float("nan")):
+        bitmap = {"type": "bitmap", "filename": str(_exr(tmp_path, 0.4, texel))}
+        assert mi.load_dict({"type": "phong", "diffuse_reflectance": bitmap}) is not None
+        values = params.texture_samples(mi.load_dict(bitmap))
+        assert np.all(np.isfinite(values)) and values.max() <= 1 + params.TEXTURE_TOLERANCE
