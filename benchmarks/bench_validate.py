@@ -42,7 +42,7 @@ def main() -> int:
     import drjit as dr
     import mitsuba as mi
     from shadelab import scenes, validate
-    repeats = 3 if bench.quick else 7
+    repeats = 3 if bench.quick else 5
     sizes = {"default": {"width": "240", "height": "60", "spp": "4"} if bench.quick else {},
              "disney_textured": {"width": "80", "height": "60", "spp": "4"} if bench.quick else {}}
     for name, defines in sizes.items():

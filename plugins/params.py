@@ -254,16 +254,16 @@ def check_values(plugin: str, param: Param, name: str, values, what: str = "",
     ``what`` describes where the values come from ("a bitmap texture's texel"); the error
     shows the first offending value (the extreme one for a range error).
     """
-    values = np.asarray(values, dtype=np.float64).ravel()
+    values = np.asarray(values)
+    values = (values if values.dtype.kind == "f" else values.astype(np.float64)).ravel()
     if values.size == 0:
         return
     suffix = f" ({what})" if what else ""
-    nan = np.isnan(values)
-    if nan.any():
-        raise refuse(plugin, param, name, "nan", "is not a number" + suffix)
-    inf = np.isinf(values)
-    if inf.any():
-        raise refuse(plugin, param, name, _fmt(values[inf][0]), "is not finite" + suffix)
+    if not np.isfinite(values).all():
+        nan = np.isnan(values)
+        if nan.any():
+            raise refuse(plugin, param, name, "nan", "is not a number" + suffix)
+        raise refuse(plugin, param, name, _fmt(values[np.isinf(values)][0]), "is not finite" + suffix)
     slack = tolerance * max(1.0, abs(param.high or 0.0), abs(param.low or 0.0))
     lo, hi = values.min(), values.max()
     problem = (f"is outside {param.range_text()}" if None not in (param.low, param.high) else
@@ -332,10 +332,10 @@ def _parameter_values(obj):
     found = []
     for key, value in mi.traverse(obj).items():
         try:
-            array = np.asarray(value, dtype=np.float64)
-        except (TypeError, ValueError):
+            array = np.asarray(value)
+        except (TypeError, ValueError, RuntimeError):
             continue
-        if array.dtype.kind == "f":
+        if array.dtype.kind == "f":     # 8-bit texels cannot be NaN: not copied
             found.append(array.ravel())
     return np.concatenate(found) if found else np.zeros(0)
 
@@ -435,7 +435,11 @@ class Reader:
         self.check(name)
         if name not in self.props:
             return None if default is None else self.props.get_emissive_texture(name, default)
-        return self.props.get_emissive_texture(name)
+        texture = self.props.get_emissive_texture(name)
+        if texture.is_spatially_varying():
+            raise ShadelabError(f"{self.plugin}: '{name}' must be a spectrum or RGB value, not a "
+                                f"bitmap or other texture that varies over the surface")
+        return texture
 
     def value(self, name: str, default=None, **override):
         """A float, int, bool or string property (its declared default when absent)."""
@@ -460,14 +464,6 @@ class Reader:
             return bool(value)
         self.check(name, **override)
         return float(value) if param.kind == "float" else int(value)
-
-    def point(self, name: str):
-        """A point or vector property (checked finite), or None when absent."""
-        self.check(name)
-        return self.props.get(name) if name in self.props else None
-
-
-_XML_TAG = {"float": "float", "int": "integer", "bool": "boolean", "string": "string"}
 
 
 def put_all(callback, plugin: str, values: dict) -> None:

@@ -22,8 +22,8 @@ _RADIANCE = Param("value", "float", 0.0, None, None, False, "")
 
 def _floats(value) -> np.ndarray | None:
     try:
-        array = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
+        array = np.asarray(value)
+    except (TypeError, ValueError, RuntimeError):
         return None
     return array.ravel() if array.dtype.kind == "f" else None
 

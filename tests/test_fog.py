@@ -83,7 +83,7 @@ def test_aovs_of_the_nested_integrator_pass_through():
     (dict(z_f=5.0, z_b=5.0), "must be less than z_b"),
     (dict(s_f=1.5), r"s_f = 1.5 is outside \[0, 1\]"),
     (dict(mode="fast"), "use one of linear, exp, exp2"),
-    (dict(mode="exp", density=-1.0), "density = -1 is outside"),
+    (dict(mode="exp", density=-1.0), "density = -1 is negative"),
 ])
 def test_bad_parameters_are_one_line_errors(params, message):
     with pytest.raises(Exception, match=message):

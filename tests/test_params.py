@@ -459,3 +459,14 @@ def test_spectral_bitmaps_are_upsampled_into_range(tmp_path, variant):
         assert mi.load_dict({"type": "phong", "diffuse_reflectance": bitmap}) is not None
         values = params.texture_samples(mi.load_dict(bitmap))
         assert np.all(np.isfinite(values)) and values.max() <= 1 + params.TEXTURE_TOLERANCE
+
+
+@pytest.mark.parametrize("plugin,name", [("cosspot", "intensity"), ("local", "ambient"), ("fog", "color")])
+def test_spectrum_parameters_refuse_spatially_varying_textures(plugin, name):
+    checker = {"type": "checkerboard", "color0": 0.2, "color1": 0.4}
+    props = {"type": plugin, name: checker}
+    if plugin == "fog":
+        props["nested"] = {"type": "direct"}
+    with pytest.raises(Exception) as e:
+        mi.load_dict(props)
+    assert f"{plugin}: '{name}' must be a spectrum or RGB value" in str(errors.unwrap_plugin_error(e.value))

@@ -185,8 +185,6 @@ class PointLight(mi.Emitter):
         mi.Emitter.__init__(self, props)
         self.m_flags = mi.EmitterFlags.DeltaPosition
         self.m_intensity = Reader(props, name).spectrum("intensity", default=1.0)
-        if self.m_intensity.is_spatially_varying():
-            raise ShadelabError(f"{name}: 'intensity' must be a spectrum or RGB value, not a bitmap")
         self.m_to_world_scalar = light_to_world(props, name)
         props.mark_queried("to_world")
         self.m_to_world = mi.Transform4f(self.m_to_world_scalar)
