@@ -6,7 +6,7 @@ For the default scene (every lighting model, an environment map) and the texture
 scene (three bitmaps checked texel by texel), times loading the scene, and loading plus
 rendering it, as `shadelab render` does: with the validation of shadelab.plugins.params and
 shadelab.validate (ours) and with both bypassed (reference), in this run, taking turns,
-fastest of several (shadelab.report.measure.best_times). Prints
+fastest of 30 loads and 5 renders (shadelab.report.measure.best_times). Prints
 
     <scene> load              validated_s   bypassed_s   ratio
     <scene> load + render     validated_s   bypassed_s   ratio
@@ -42,7 +42,8 @@ def main() -> int:
     import drjit as dr
     import mitsuba as mi
     from shadelab import scenes, validate
-    repeats = 3 if bench.quick else 5
+    # Loading takes tens of ms, so many turns; a render takes seconds, so fewer.
+    load_repeats, render_repeats = (10, 3) if bench.quick else (30, 5)
     sizes = {"default": {"width": "240", "height": "60", "spp": "4"} if bench.quick else {},
              "disney_textured": {"width": "80", "height": "60", "spp": "4"} if bench.quick else {}}
     for name, defines in sizes.items():
@@ -60,14 +61,16 @@ def main() -> int:
                     fn()
             return run
 
-        t_load, t_load_ref = best_times([load, bypassed(load)], repeats)
-        t_all, t_all_ref = best_times([load_render, bypassed(load_render)], repeats)
+        t_load, t_load_ref = best_times([load, bypassed(load)], load_repeats)
+        t_all, t_all_ref = best_times([load_render, bypassed(load_render)], render_repeats)
         bench.line(f"{name} load", t_load, t_load_ref)
         bench.line(f"{name} load + render", t_all, t_all_ref)
     bench.write_summary(f"""# Validation cost
 
 `{bench.command}`: load, and load + render, of shipped scenes with the parameter validation
-(ours) and with it bypassed (reference), same run, fastest of {repeats}, taking turns.
+(ours) and with it bypassed (reference), same run, taking turns, fastest of {load_repeats}
+loads and of {render_repeats} renders. The machine is shared: differences of a few ms in a
+load, or a few % in a render, are noise.
 
 {bench.raw_lines()}
 """)

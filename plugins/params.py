@@ -441,12 +441,11 @@ class Reader:
                                 f"bitmap or other texture that varies over the surface")
         return texture
 
-    def value(self, name: str, default=None, **override):
+    def value(self, name: str, **override):
         """A float, int, bool or string property (its declared default when absent)."""
-        import mitsuba as mi
         param = self.param(name, **override)
         if name not in self.props:
-            return param.default if default is None else default
+            return param.default
         kind, T = self._type(name)
         expected = {"float": (T.Float, T.Integer), "int": (T.Integer,), "bool": (T.Bool,),
                     "string": (T.String,)}[param.kind]
