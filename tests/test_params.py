@@ -114,8 +114,8 @@ def test_traverse_flags_follow_the_declarations(plugin):
 
 # -- every form of a value, valid and invalid ----------------------------------------------
 
-def _spd(tmp_path, values):
-    path = tmp_path / "s.spd"
+def _spd(tmp_path, values, name="s.spd"):
+    path = tmp_path / name
     path.write_text("".join(f"{400 + 100 * i} {v}\n" for i, v in enumerate(values)))
     return path
 
@@ -142,7 +142,7 @@ def forms(tmp_path, name, good, bad):
         ("spectrum-pairs", f'<spectrum name="{name}" value="400:{good}, 500:{good}, 600:{good}"/>',
          f'<spectrum name="{name}" value="400:{good}, 500:{bad}, 600:{good}"/>'),
         ("spectrum-file", f'<spectrum name="{name}" filename="{_spd(tmp_path, [good] * 3)}"/>',
-         f'<spectrum name="{name}" filename="{_spd(tmp_path / "..", [good, bad, good])}"/>'),
+         f'<spectrum name="{name}" filename="{_spd(tmp_path, [good, bad, good], "bad.spd")}"/>'),
         ("bitmap", f'<texture type="bitmap" name="{name}"><string name="filename" '
                    f'value="{_exr(tmp_path, good)}"/></texture>',
          f'<texture type="bitmap" name="{name}"><string name="filename" '
@@ -470,3 +470,13 @@ def test_spectrum_parameters_refuse_spatially_varying_textures(plugin, name):
     with pytest.raises(Exception) as e:
         mi.load_dict(props)
     assert f"{plugin}: '{name}' must be a spectrum or RGB value" in str(errors.unwrap_plugin_error(e.value))
+
+
+@pytest.mark.parametrize("plugin,extra", [("cosspot", ""), ("goniometric", INLINE_TABLE)])
+def test_light_intensity_from_a_spectrum_file(tmp_path, plugin, extra):
+    good, bad = _spd(tmp_path, [5, 6, 7]), _spd(tmp_path, [5, -1, 7], "bad.spd")
+    text = '<scene version="3.0.0"><emitter type="{}">{}<spectrum name="intensity" filename="{}"/></emitter></scene>'
+    assert mi.load_string(text.format(plugin, extra, good)).emitters()
+    with pytest.raises(Exception) as e:
+        mi.load_string(text.format(plugin, extra, bad))
+    assert f"{plugin}: intensity = -1 is negative" in str(errors.unwrap_plugin_error(e.value))
