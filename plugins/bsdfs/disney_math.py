@@ -50,12 +50,13 @@ from shadelab.plugins.bsdfs.microfacet import (
     FT_dielectric, refraction_half_vector, schlick_weight)
 from shadelab.plugins.bsdfs.numerics import (
     COS_SUM_FLOOR, MAX_F0_FOR_ETA, PROB_FLOOR, half_vector_up, safe_div)
+from shadelab.plugins.params import defaults, find
 
-# Parameter defaults, those of Mitsuba's principled, so that a scene can swap the two.
-DEFAULTS = {"base_color": 0.5, "roughness": 0.5, "metallic": 0.0, "specular": 0.5,
-            "spec_tint": 0.0, "anisotropic": 0.0, "sheen": 0.0, "sheen_tint": 0.0,
-            "clearcoat": 0.0, "clearcoat_gloss": 0.0, "subsurface": 0.0}
-FRESNEL_MODES = ("schlick", "dielectric")
+# Parameter defaults (declared in shadelab.plugins.params), those of Mitsuba's principled, so
+# that a scene can swap the two; spec_trans is optional (absent: a BRDF).
+DEFAULTS = {name: value for name, value in defaults("disney").items()
+            if name not in ("spec_trans", "fresnel")}
+FRESNEL_MODES = find("disney", "fresnel").choices
 SCALAR_PARAMS = tuple(k for k in DEFAULTS if k != "base_color")
 
 # Clearcoat: a fixed IOR 1.5 (f0 = 0.04) layer with Smith roughness 0.25 (Burley 2012).

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import os
 
-from .. import imageio, memory, planner, render as pipeline, scenes
+from .. import imageio, memory, planner, render as pipeline, scenes, validate
 from ..errors import ShadelabError
 from ._common import (UINT32_MAX, activate, add_scene_arguments, bounded_int, parse_defines,
                       parse_resolution, seed_int)
@@ -120,6 +120,7 @@ def _run(args) -> int:
     try:
         scene, integrator, variant, note = load_for_render(args, defines)
         imageio.check_interrupted()
+        validate.check_scene(scene)               # built-in plugins' NaN / negative light
         if resolution:
             scenes.set_resolution(scene, *resolution)
         width, height, spp = render_size(scene, args, defines)
