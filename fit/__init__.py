@@ -11,6 +11,7 @@ Models are the plugins' own math (``phong``, ``blinnphong``, ``lafortune``, ``di
 """
 from .merl import MERL, load_merl, write_merl
 from .optimize import FitResult, Objective, fit
+from .image import ImageFitResult, fit_image
 from .samples import BRDFSamples, bsdf_function, load_bsdf, sample_bsdf
 
 __all__ = ["BRDFSamples", "sample_bsdf", "bsdf_function", "load_bsdf", "MERL", "load_merl",

@@ -1,0 +1,146 @@
+"""What an image fit moves: a BSDF's ``mi.traverse`` parameters, their ranges and latents.
+
+A user names parameters as in XML (``base_color``, ``roughness``, ``lobe0_exponent``); a
+BSDF's ``mi.traverse`` keys add the texture's field (``base_color.value`` for a constant,
+``base_color.data`` for a bitmap) or none (Lafortune's ``lobe0_cx``). :func:`fit_parameters`
+maps one to the other and attaches each parameter's range.
+
+Ranges are kept by the optimiser in one of three ways, chosen by the range's shape:
+    [lo, hi]     Adam moves the value itself, projected onto [lo, hi] after each step (a
+                 sigmoid would never reach metallic = 0 exactly, and flattens the gradient
+                 near the ends, where many real materials sit)
+    (lo, inf)    Adam moves log(x - lo): exponents and lobe weights span decades
+    unbounded    Adam moves the value (Lafortune's C)
+"""
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+
+import drjit as dr
+import mitsuba as mi
+import numpy as np
+
+from shadelab.errors import ShadelabError
+
+INF = math.inf
+UNIT = (0.0, 1.0)
+POSITIVE = (0.0, INF)
+FREE = (-INF, INF)
+# The ranges the plugins check at load time (plugins/bsdfs: disney's _check_range, the
+# lobe plugins' check_range), and those of the Mitsuba built-ins a scene may hold.
+RANGES = {
+    **{name: UNIT for name in ("base_color", "roughness", "metallic", "specular", "spec_tint",
+                               "anisotropic", "sheen", "sheen_tint", "clearcoat",
+                               "clearcoat_gloss", "subsurface", "spec_trans", "flatness",
+                               "reflectance", "diffuse_reflectance", "specular_reflectance",
+                               "nonlinear", "weight")},
+    "exponent": POSITIVE, "ks": POSITIVE, "alpha": POSITIVE, "alpha_u": POSITIVE,
+    "alpha_v": POSITIVE, "k": POSITIVE, "eta": (1e-3, INF), "int_ior": (1.0, INF),
+    "ext_ior": (1.0, INF), "cx": FREE, "cy": FREE, "cz": FREE, "matrix": FREE,
+}
+_LOBE_PREFIX = re.compile(r"^lobe\d+_")
+# Traverse fields that hold a texture's values; other fields (to_uv, sampling rates) are
+# not material parameters.
+VALUE_FIELDS = ("value", "data")
+# Keep a latent a little inside a log range's floor (log(0) is -inf).
+LOG_FLOOR = 1e-6
+
+
+def parameter_name(key: str) -> str | None:
+    """``base_color.value`` -> ``base_color``; ``lobe0_cx`` -> itself; None: not a parameter."""
+    head, _, field = key.partition(".")
+    if field and field not in VALUE_FIELDS:
+        return None
+    return head
+
+
+def range_of(name: str) -> tuple[float, float]:
+    """The declared range of a parameter, by its name without a lobe prefix."""
+    leaf = _LOBE_PREFIX.sub("", name)
+    if leaf not in RANGES:
+        raise ShadelabError(f"parameter '{name}' has no known range; fit only parameters of "
+                            f"{', '.join(sorted(RANGES))} (or their lobeI_ forms)")
+    return RANGES[leaf]
+
+
+@dataclass
+class FitParameter:
+    """One fitted parameter: its traverse key, its range and its latent mapping."""
+
+    name: str
+    key: str
+    low: float
+    high: float
+
+    @property
+    def log_scale(self) -> bool:
+        return math.isfinite(self.low) and not math.isfinite(self.high)
+
+    @property
+    def projected(self) -> bool:
+        return math.isfinite(self.low) and math.isfinite(self.high)
+
+    def latent(self, value):
+        """The value Adam moves for a parameter value (a Dr.Jit array)."""
+        if self.log_scale:
+            return dr.log(dr.maximum(value - self.low, LOG_FLOOR))
+        if self.projected:
+            return dr.clip(value, self.low, self.high)
+        return value
+
+    def value(self, latent):
+        """The parameter value of a latent (traced: gradients flow to the latent)."""
+        return self.low + dr.exp(latent) if self.log_scale else latent
+
+    def project(self, latent):
+        return dr.clip(latent, self.low, self.high) if self.projected else latent
+
+
+def fit_parameters(bsdf_params, names=None) -> list[FitParameter]:
+    """The parameters to fit among a BSDF's traverse parameters (``mi.traverse(bsdf)``).
+
+    ``names``: XML names (None: every differentiable material parameter). A name the BSDF
+    does not have, or has but not differentiable, is one line naming the ones it has.
+    """
+    keys = {}
+    for key in bsdf_params.keys():
+        name = parameter_name(key)
+        if name is not None and name not in keys:
+            keys[name] = key
+
+    def differentiable(key):
+        return not (bsdf_params.flags(key) & int(mi.ParamFlags.NonDifferentiable))
+
+    fittable = [n for n, k in keys.items() if differentiable(k)]
+    if names is None:
+        names = fittable
+    for name in names:
+        if name not in keys:
+            raise ShadelabError(f"the BSDF has no parameter '{name}'; it has: {', '.join(keys)}")
+        if not differentiable(keys[name]):
+            raise ShadelabError(f"parameter '{name}' is not differentiable; fit some of: "
+                                f"{', '.join(fittable)}")
+    return [FitParameter(name, keys[name], *range_of(name)) for name in names]
+
+
+def _is_texture_data(value) -> bool:
+    return isinstance(value, mi.TensorXf)
+
+
+def python_value(value):
+    """A traverse value as JSON: a float, a list of floats (colour), or a numpy array (bitmap)."""
+    if _is_texture_data(value):
+        return np.array(value, dtype=np.float32)
+    a = np.array(value, dtype=np.float64).ravel()
+    return float(a[0]) if a.size == 1 else [float(x) for x in a]
+
+
+def load_dict_value(value):
+    """A :func:`python_value` as a ``mi.load_dict`` parameter (bitmaps excluded)."""
+    if isinstance(value, list):
+        if len(value) == 9:              # a Lafortune matrix, as its XML string
+            return " ".join(repr(v) for v in value)
+        return {"type": "rgb", "value": value}
+    return value

@@ -1,0 +1,133 @@
+"""The scene side of an image fit: views, targets, the BSDF to fit, the object's pixels.
+
+A *view* is one target image with the scene and sensor that saw it. The BSDF to fit is
+found by its ``id`` through the shapes (``mi.traverse`` drops the id of a BSDF nested in a
+shape); a model replaces it in every shape that uses it with ``Shape.set_bsdf``, so the
+fit sees only the images, the geometry, the lights and the camera.
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+import drjit as dr
+import mitsuba as mi
+import numpy as np
+
+from shadelab.errors import ShadelabError
+
+
+@dataclass
+class View:
+    scene: object
+    sensor: int
+    target: np.ndarray          # H x W x 3, linear
+    mask: np.ndarray            # H x W, 1 where the pixel counts in the loss
+    name: str
+
+
+def load_scene(scene):
+    """A loaded scene, or a scene file / shipped scene name loaded."""
+    if isinstance(scene, mi.Scene):
+        return scene
+    from shadelab import scenes
+    return scenes.load_scene(str(scene))
+
+
+def load_target(target, name="target") -> tuple[np.ndarray, str]:
+    """An H x W x 3 float32 array from an array or an EXR path; checked finite."""
+    if isinstance(target, (str, os.PathLike)):
+        path = os.fspath(target)
+        if not os.path.isfile(path):
+            raise ShadelabError(f"target {path}: no such file")
+        from shadelab.imageio import read_exr
+        try:
+            image = read_exr(path)
+        except Exception as e:
+            raise ShadelabError(f"target {path}: not a readable EXR ({str(e).splitlines()[0]})") from None
+        name = path
+    else:
+        image = np.asarray(target, dtype=np.float32)
+    if image.ndim == 2:
+        image = image[:, :, None]
+    if image.ndim != 3 or image.shape[2] not in (1, 3, 4):
+        raise ShadelabError(f"{name} has shape {image.shape}; give an H x W x 3 (RGB) image")
+    image = np.repeat(image, 3, axis=2) if image.shape[2] == 1 else image[:, :, :3]
+    bad = ~np.isfinite(image)
+    if bad.any():
+        raise ShadelabError(f"{name} holds {int(bad.any(axis=2).sum())} non-finite pixels (NaN or "
+                            "infinity); fix or crop them before fitting")
+    return np.ascontiguousarray(image, dtype=np.float32), name
+
+
+def film_size(scene, sensor: int) -> tuple[int, int]:
+    sensors = scene.sensors()
+    if not 0 <= sensor < len(sensors):
+        raise ShadelabError(f"sensor index {sensor} is out of range: the scene has {len(sensors)} "
+                            "sensor(s), numbered from 0")
+    w, h = sensors[sensor].film().crop_size()
+    return int(w), int(h)
+
+
+def check_size(view: View) -> None:
+    w, h = film_size(view.scene, view.sensor)
+    th, tw = view.target.shape[:2]
+    if (tw, th) != (w, h):
+        raise ShadelabError(f"{view.name} is {tw}x{th} but sensor {view.sensor}'s film is {w}x{h}; "
+                            "render the target at the film's size or change the film's width/height")
+
+
+def make_views(scene, target) -> list[View]:
+    """``target``: an image (array or EXR path) seen by sensor 0 of ``scene``, or a list of
+    (sensor index or scene, image) pairs."""
+    pairs = target if isinstance(target, (list, tuple)) else [(0, target)]
+    views = []
+    for k, pair in enumerate(pairs):
+        if not (isinstance(pair, (list, tuple)) and len(pair) == 2):
+            raise ShadelabError("a list of targets holds (sensor index or scene, image) pairs; "
+                                f"item {k} is not a pair")
+        where, image = pair
+        view_scene, sensor = (scene, int(where)) if isinstance(where, (int, np.integer)) \
+            else (load_scene(where), 0)
+        image, name = load_target(image, f"target {k}")
+        view = View(view_scene, sensor, image, np.ones(image.shape[:2], dtype=np.float32), name)
+        check_size(view)
+        views.append(view)
+    return views
+
+
+def bsdf_ids(scene) -> list[str]:
+    return sorted({s.bsdf().id() for s in scene.shapes() if s.bsdf() is not None and s.bsdf().id()})
+
+
+def shapes_with(scene, bsdf_id: str) -> list:
+    """The shapes whose BSDF has this id; an unknown id is one line listing those present."""
+    shapes = [s for s in scene.shapes() if s.bsdf() is not None and s.bsdf().id() == bsdf_id]
+    if not shapes:
+        present = ", ".join(bsdf_ids(scene)) or "none (give the <bsdf> an id)"
+        raise ShadelabError(f"no BSDF with id '{bsdf_id}' in the scene; BSDF ids present: {present}")
+    return shapes
+
+
+def replace_bsdf(scene, bsdf_id: str, bsdf) -> None:
+    """Put ``bsdf`` in place of the BSDF ``bsdf_id`` in every shape of the scene that uses it."""
+    bsdf.set_id(bsdf_id)
+    for shape in shapes_with(scene, bsdf_id):
+        shape.set_bsdf(bsdf)
+
+
+def object_mask(scene, sensor: int, bsdfs, spp: int = 16, seed: int = 0) -> np.ndarray:
+    """H x W: the fraction of each pixel's area where a primary ray hits a surface with
+    one of ``bsdfs`` (box filter, ``spp`` jittered rays per pixel)."""
+    w, h = film_size(scene, sensor)
+    n = w * h * spp
+    pixel = dr.arange(mi.UInt32, n) // spp
+    jitter = np.random.default_rng([seed, 7]).random((2, n))
+    position = mi.Point2f((mi.Float(pixel % w) + mi.Float(jitter[0])) / w,
+                          (mi.Float(pixel // w) + mi.Float(jitter[1])) / h)
+    ray, _ = scene.sensors()[sensor].sample_ray(0.0, 0.5, position, mi.Point2f(0.5))
+    si = scene.ray_intersect(ray)
+    hit = mi.Bool(False)
+    for bsdf in bsdfs:
+        hit |= si.is_valid() & (si.bsdf() == mi.BSDFPtr(bsdf))
+    return np.array(mi.Float(hit)).reshape(h, w, spp).mean(axis=2).astype(np.float32)
