@@ -1,0 +1,268 @@
+"""Fitting from images (`shadelab.fit.fit_image`, `shadelab fit-image`): recovery of known
+materials, measured targets relit, textures from several views, ranges, bad input."""
+import json
+import os
+
+import mitsuba as mi
+import numpy as np
+import pytest
+
+from shadelab import cli
+from shadelab.errors import ShadelabError
+from shadelab.fit import fit, fit_image, sample_bsdf
+from shadelab.fit.image_demo import KEY_LIGHT, RELIGHT, environment, render_views, sphere_scene
+from shadelab.fit.image_scene import object_mask
+
+from conftest import shared_path
+
+DISNEY = {"type": "disney", "base_color": {"type": "rgb", "value": [0.7, 0.3, 0.15]},
+          "roughness": 0.35, "metallic": 0.6}
+RECOVERED = ("base_color", "roughness", "metallic")
+
+
+def _rgb(result, name):
+    return np.array(result.params[name]["value"])
+
+
+def _target(bsdf, res=96, spp=256, **kw):
+    return render_views(sphere_scene(bsdf, res=res, **kw), spp=spp)[0]
+
+
+def _assert_recovered(params, truth=DISNEY):
+    color = params["base_color"]["value"]
+    assert np.max(np.abs(np.array(color) - truth["base_color"]["value"])) < 0.03, color
+    assert abs(params["roughness"] - truth["roughness"]) < 0.05, params["roughness"]
+    assert abs(params["metallic"] - truth["metallic"]) < 0.05, params["metallic"]
+
+
+# ------------------------------------------------------------------- recovery from one image
+
+def test_recovers_disney_sphere_from_one_image():
+    result = fit_image(sphere_scene({"type": "diffuse"}), _target(DISNEY), "material", model="disney",
+                       params=RECOVERED, spp=8, iterations=120)
+    _assert_recovered(result.params)
+    print(f"disney recovery: {result.seconds:.1f} s, loss {result.loss:.3g}")
+    assert result.model == "disney" and len(result.history) == 120
+    # What the fit returns renders: the params load as the plugin, the XML too.
+    mi.load_dict({"type": result.model, **result.params})
+    mi.load_string(result.to_xml().replace("<bsdf", '<bsdf version="3.0.0"', 1))
+
+
+def _scene_xml(folder, bsdf_xml, res=96):
+    """The image_demo scene as an XML file (what a user of the CLI has)."""
+    env = os.path.join(folder, "env.exr")
+    mi.Bitmap(environment()).write(env)
+    x, y, z = KEY_LIGHT
+    text = f"""<scene version="3.0.0">
+    <integrator type="path"><integer name="max_depth" value="4"/></integrator>
+    <sensor type="perspective"><float name="fov" value="32"/>
+        <transform name="to_world"><lookat origin="0, 0, 4" target="0, 0, 0" up="0, 1, 0"/></transform>
+        <film type="hdrfilm"><integer name="width" value="{res}"/><integer name="height" value="{res}"/>
+            <rfilter type="box"/></film>
+        <sampler type="independent"/></sensor>
+    <shape type="sphere">{bsdf_xml}</shape>
+    <emitter type="envmap"><string name="filename" value="env.exr"/></emitter>
+    <emitter type="point"><point name="position" x="{x}" y="{y}" z="{z}"/>
+        <rgb name="intensity" value="25"/></emitter>
+</scene>"""
+    path = os.path.join(folder, "scene.xml")
+    with open(path, "w") as f:
+        f.write(text)
+    return path
+
+
+@pytest.mark.slow
+def test_cli_recovers_disney_and_writes_json_xml_plot(tmp_path, capsys):
+    scene = _scene_xml(str(tmp_path), '<bsdf type="diffuse" id="mat"/>')
+    target = tmp_path / "target.exr"
+    mi.Bitmap(_target(DISNEY)).write(str(target))
+    out = tmp_path / "fit.json"
+    argv = ["fit-image", scene, "--target", str(target), "--bsdf", "mat", "--model", "disney",
+            "--params", ",".join(RECOVERED), "--iterations", "120", "--spp", "8", "-o", str(out),
+            "--xml", str(tmp_path / "fit.xml"), "--plot", str(tmp_path / "fit.png"), "--quiet"]
+    assert cli.main(argv) == 0
+    saved = json.loads(out.read_text())
+    _assert_recovered(saved["params"])
+    assert np.isfinite(saved["loss"]) and saved["model"] == "disney"
+    assert (tmp_path / "fit.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert 'type="disney"' in (tmp_path / "fit.xml").read_text()
+    assert "mat: disney l2 loss" in capsys.readouterr().out
+
+
+def test_replaced_bsdf_is_not_seen():
+    """A model starts from its defaults: two scenes that differ only in the BSDF being
+    replaced give the same fit."""
+    target = _target(DISNEY, res=24, spp=32)
+    fits = [fit_image(sphere_scene(old, res=24), target, "material", model="disney", params=RECOVERED,
+                      spp=2, iterations=5).params
+            for old in ({"type": "diffuse"}, DISNEY)]
+    assert fits[0] == fits[1]
+
+
+def test_ranges_respected():
+    """A target brighter than any base colour can explain pushes it to 1, never past it;
+    an exponent (log latent) stays positive."""
+    bright = _target(DISNEY, res=24, spp=32, intensity=200.0, env_scale=6.0)
+    result = fit_image(sphere_scene({"type": "diffuse"}, res=24), bright, "material", model="disney",
+                       spp=2, iterations=40, lr=0.1)
+    for name, value in result.params.items():
+        values = value["value"] if isinstance(value, dict) else [value]
+        if not isinstance(value, str):
+            assert all(0.0 <= v <= 1.0 for v in values), (name, values)
+    assert np.max(_rgb(result, "base_color")) == 1.0
+    dark = _target({"type": "diffuse"}, res=24, spp=32, intensity=0.0, env_scale=0.01)
+    phong = fit_image(sphere_scene({"type": "diffuse"}, res=24), dark, "material", model="phong",
+                      spp=2, iterations=20, lr=0.3)
+    assert phong.params["exponent"] > 0 and np.all(_rgb(phong, "specular_reflectance") >= 0)
+
+
+@pytest.mark.parametrize("loss", ["relative_l2", "l1"])
+def test_losses_reduce_the_error(loss):
+    target = _target(DISNEY, res=32, spp=64)
+    result = fit_image(sphere_scene({"type": "diffuse"}, res=32), target, "material", model="disney",
+                       params=RECOVERED, spp=4, iterations=60, loss=loss, lr=0.05)
+    assert result.loss_name == loss and result.loss < 0.3 * result.history[0]
+    assert np.max(np.abs(_rgb(result, "base_color") - DISNEY["base_color"]["value"])) < 0.1
+
+
+def test_restarts_keep_the_best():
+    target = _target(DISNEY, res=24, spp=32)
+    result = fit_image(sphere_scene({"type": "diffuse"}, res=24), target, "material", model="disney",
+                       params=RECOVERED, spp=2, iterations=10, restarts=2)
+    assert len(result.restart_losses) == 2 and result.loss == min(result.restart_losses)
+
+
+def test_object_mask_is_the_spheres_disc():
+    """Pixels covered by a unit sphere at distance 4 under a 32 degree field of view: a disc
+    of radius 48 tan(asin(1/4)) / tan(16 deg) pixels."""
+    scene = sphere_scene({"type": "diffuse"})
+    mask = object_mask(scene, 0, [scene.shapes()[0].bsdf()], spp=16)
+    radius = 48 * np.tan(np.arcsin(0.25)) / np.tan(np.radians(16))
+    assert abs(mask.sum() / (np.pi * radius ** 2) - 1) < 0.01
+
+
+# ------------------------------------------------------------------- measured targets relit
+
+def _relit_error(bsdf, relit, mask):
+    image = render_views(sphere_scene(bsdf, light=RELIGHT), spp=256)[0]
+    return float(np.sqrt(np.mean((image[mask] - relit[mask]) ** 2)))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("model", ["lafortune", "disney"])
+def test_measured_material_relit_as_well_as_a_dense_fit(model):
+    """Fitted to one image of a measured RGL material, a model relit from another direction
+    is within 1.5x the error of the same model fitted by fit() to 1e5 BRDF samples."""
+    measured = {"type": "measured", "filename": shared_path("rgl", "vch_golden_yellow_rgb.bsdf")}
+    target, relit = _target(measured), _target(measured, light=RELIGHT)
+    scene = sphere_scene(measured, light=RELIGHT)
+    mask = object_mask(scene, 0, [scene.shapes()[0].bsdf()]) > 0.99
+    from_image = fit_image(sphere_scene({"type": "diffuse"}), target, "material", model=model, lobes=2,
+                           spp=8, iterations=200)
+    from_samples = fit(sample_bsdf(measured, 100_000, seed=0), model=model, lobes=2)
+    e_image = _relit_error({"type": from_image.model, **from_image.params}, relit, mask)
+    e_samples = _relit_error({"type": from_samples.model, **from_samples.params}, relit, mask)
+    print(f"{model}: relit RMSE image fit {e_image:.4g}, 1e5-sample fit {e_samples:.4g}")
+    assert e_image <= 1.5 * e_samples
+
+
+# ------------------------------------------------------------------- textures from several views
+
+def _texture(n=64):
+    """A smooth colour pattern in [0.15, 0.85]."""
+    u, v = np.meshgrid((np.arange(n) + 0.5) / n, (np.arange(n) + 0.5) / n)
+    rgb = [0.5 + 0.35 * np.sin(2 * np.pi * (u + 0.3 * k)) * np.cos(np.pi * (v - 0.5) * (k + 1) / 2)
+           for k in range(3)]
+    return np.stack(rgb, axis=2).astype(np.float32)
+
+
+def _textured(data):
+    return {"type": "disney", "roughness": 0.5,
+            "base_color": {"type": "bitmap", "bitmap": mi.Bitmap(data), "raw": True, "filter_type": "bilinear"}}
+
+
+def texel_weights(n):
+    """The sphere's area per texel row (texels near the poles cover almost none)."""
+    v = (np.arange(n) + 0.5) / n
+    return np.repeat(np.sin(np.pi * v)[:, None], n, axis=1)
+
+
+@pytest.mark.slow
+def test_texture_from_four_views():
+    cameras = [(4 * np.cos(a) * np.cos(e), 4 * np.sin(e), 4 * np.sin(a) * np.cos(e))
+               for a, e in ((0.3, 0.6), (0.3 + np.pi / 2, -0.6), (0.3 + np.pi, 0.6), (0.3 + 3 * np.pi / 2, -0.6))]
+    truth = _texture()
+    targets = render_views(sphere_scene(_textured(truth), cameras=cameras, res=64), spp=128)
+    scene = sphere_scene(_textured(np.full_like(truth, 0.5)), cameras=cameras, res=64)
+    result = fit_image(scene, list(enumerate(targets)), "material", params=["base_color"], spp=4,
+                       iterations=150, lr=0.02)
+    fitted = result.textures["base_color"]
+    w = texel_weights(truth.shape[0])[:, :, None]
+    rmse = float(np.sqrt(np.sum(w * (fitted - truth) ** 2) / (3 * np.sum(w))))
+    print(f"texture: area-weighted texel RMSE {rmse:.4f} from 4 views, {result.seconds:.1f} s")
+    assert rmse < 0.03
+    assert result.params["base_color"]["type"] == "bitmap" and result.views == 4
+
+
+# ------------------------------------------------------------------- bad input: one line, exit 2
+
+@pytest.fixture(scope="module")
+def cli_files(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("fit_image_cli")
+    scene = _scene_xml(str(folder), '<bsdf type="principled" id="mat"/>', res=16)
+    good = folder / "good.exr"
+    mi.Bitmap(np.full((16, 16, 3), 0.2, dtype=np.float32)).write(str(good))
+    return folder, scene, good
+
+
+def _fails(capsys, argv, *words):
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err, err
+    for w in words:
+        assert w in err, err
+
+
+def test_bad_target_size(cli_files, capsys):
+    folder, scene, _ = cli_files
+    wrong = folder / "wrong.exr"
+    mi.Bitmap(np.full((12, 20, 3), 0.2, dtype=np.float32)).write(str(wrong))
+    _fails(capsys, ["fit-image", scene, "--target", str(wrong), "--bsdf", "mat", "-o", str(folder / "o.json")],
+           "20x12", "16x16")
+    assert not (folder / "o.json").exists()
+
+
+def test_unknown_bsdf_id_lists_those_present(cli_files, capsys):
+    folder, scene, good = cli_files
+    _fails(capsys, ["fit-image", scene, "--target", str(good), "--bsdf", "nope", "-o", str(folder / "o.json")],
+           "'nope'", "mat")
+
+
+@pytest.mark.parametrize("params,words", [("roughness,shininess", ("shininess", "roughness")),
+                                          ("main_specular_sampling_rate", ("not differentiable",))])
+def test_parameter_not_in_model_or_not_differentiable(cli_files, capsys, params, words):
+    folder, scene, good = cli_files
+    _fails(capsys, ["fit-image", scene, "--target", str(good), "--bsdf", "mat", "--params", params,
+                    "-o", str(folder / "o.json")], *words)
+
+
+def test_parameter_not_in_replacing_model(cli_files, capsys):
+    folder, scene, good = cli_files
+    _fails(capsys, ["fit-image", scene, "--target", str(good), "--bsdf", "mat", "--model", "phong",
+                    "--params", "roughness", "-o", str(folder / "o.json")], "roughness", "exponent")
+
+
+def test_non_finite_target(cli_files, capsys):
+    folder, scene, _ = cli_files
+    image = np.full((16, 16, 3), 0.2, dtype=np.float32)
+    image[3, 4, 1] = np.nan
+    image[5, 5] = np.inf
+    bad = folder / "nan.exr"
+    mi.Bitmap(image).write(str(bad))
+    _fails(capsys, ["fit-image", scene, "--target", str(bad), "--bsdf", "mat", "-o", str(folder / "o.json")],
+           "2 non-finite pixels")
+
+
+def test_sensor_index_out_of_range():
+    with pytest.raises(ShadelabError, match="sensor index 3"):
+        fit_image(sphere_scene({"type": "diffuse"}, res=16), [(3, np.zeros((16, 16, 3)))], "material")
