@@ -31,7 +31,7 @@ import numpy as np
 from shadelab.errors import ShadelabError
 
 from .image_models import check_model, default_names, start_dict
-from .image_params import fit_parameters, load_dict_value, parameter_name, python_value
+from .image_params import fit_parameters, lafortune_axes, load_dict_value, parameter_name, python_value
 from .image_scene import make_views, object_mask, replace_bsdf, shapes_with, load_scene
 from .optimize import FitResult
 
@@ -163,6 +163,10 @@ class _Problem:
                     else type(v)(*u) if isinstance(v, mi.Color3f) else type(v)(u)
         return values
 
+    def values(self, opt):
+        """The parameter values of Adam's latents (traced)."""
+        return lafortune_axes({p.key: p.value(opt[p.key]) for p in self.parameters})
+
     def assign(self, values):
         for params in self.scene_params:
             for key, value in values.items():
@@ -229,7 +233,7 @@ def fit_image(scene, target, bsdf, model=None, params=None, lobes=2, spp=16, ite
                 opt[p.key] = p.latent(values[p.key])
             history = []
             for it in range(int(iterations)):
-                problem.assign({p.key: p.value(opt[p.key]) for p in problem.parameters})
+                problem.assign(problem.values(opt))
                 value = _loss(problem, loss, integrator, spp, (seed * 7919 + restart) * 100_003 + it)
                 dr.backward(value)
                 opt.step()
@@ -242,7 +246,7 @@ def fit_image(scene, target, bsdf, model=None, params=None, lobes=2, spp=16, ite
                     bar.set_postfix(loss=f"{history[-1]:.4g}")
                 if not np.isfinite(history[-1]):
                     break
-            fitted = {p.key: dr.detach(p.value(opt[p.key])) for p in problem.parameters}
+            fitted = {k: dr.detach(v) for k, v in problem.values(opt).items()}
             problem.assign(fitted)
             with dr.suspend_grad():
                 final = float(_loss(problem, loss, integrator, FINAL_SPP_FACTOR * int(spp), seed).array[0])

@@ -144,3 +144,20 @@ def load_dict_value(value):
             return " ".join(repr(v) for v in value)
         return {"type": "rgb", "value": value}
     return value
+
+
+def lafortune_axes(values: dict) -> dict:
+    """Lafortune's C of each lobe whose cx, cy, cz are all fitted, normalised per channel to
+    |C| = sqrt(3) (as :mod:`shadelab.fit.models` does): the lobe depends on k_s and |C| only
+    through k_s |C|^p, a valley Adam would crawl along (and |C| > sqrt(3) at a high exponent
+    overflows)."""
+    from .models import C_NORM, EPS
+    out = dict(values)
+    for key in values:
+        match = re.match(r"^(lobe\d+)_cx$", key)
+        keys = [f"{match.group(1)}_{c}" for c in ("cx", "cy", "cz")] if match else []
+        if keys and all(k in values for k in keys):
+            c = [values[k] for k in keys]
+            scale = C_NORM * dr.rsqrt(dr.maximum(c[0] * c[0] + c[1] * c[1] + c[2] * c[2], EPS))
+            out.update({k: v * scale for k, v in zip(keys, c)})
+    return out

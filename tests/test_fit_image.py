@@ -266,3 +266,15 @@ def test_non_finite_target(cli_files, capsys):
 def test_sensor_index_out_of_range():
     with pytest.raises(ShadelabError, match="sensor index 3"):
         fit_image(sphere_scene({"type": "diffuse"}, res=16), [(3, np.zeros((16, 16, 3)))], "material")
+
+
+# ------------------------------------------------------------------- the report's section
+
+def test_report_section_quick(tmp_path):
+    from shadelab.report import Context, run_section
+    section = run_section(Context(str(tmp_path), quick=True, variant="llvm_ad_rgb"), "image_fitting")
+    assert section.failed is None and section.unavailable is None, section.failed
+    assert (tmp_path / "image_fitting.png").stat().st_size > 5000
+    assert "cores" in section.markdown and "| spp = 2 |" in section.markdown
+    assert section.numbers and all(np.isfinite(v) for v in section.numbers.values())
+    assert "recover base colour, roughness and metallic within" in section.headline

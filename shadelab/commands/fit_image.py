@@ -14,6 +14,7 @@ import os
 
 from ..errors import ShadelabError
 from ._common import parse_defines, positive_int
+from .fit import _check_output
 
 NAME = "fit-image"
 HELP = "fit a BSDF to target images of a scene by differentiable rendering (prb)"
@@ -45,12 +46,6 @@ def add_arguments(parser) -> None:
     parser.add_argument("--xml", help="also write the fitted <bsdf> element here")
     parser.add_argument("--plot", help="also write target | fitted | difference | loss (PNG) here")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
-
-
-def _check_output(path):
-    folder = os.path.dirname(os.path.abspath(path))
-    if not os.path.isdir(folder):
-        raise ShadelabError(f"output folder {folder} does not exist; create it or choose another path")
 
 
 def _write(path, text):

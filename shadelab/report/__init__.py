@@ -24,7 +24,8 @@ import numpy as np
 from ..errors import ShadelabError
 
 # Report order; the keys are the module names in this package.
-SECTIONS = ("convergence", "spectral", "local_global", "shading", "fitting", "deferred", "planner")
+SECTIONS = ("convergence", "spectral", "local_global", "shading", "fitting", "deferred", "planner",
+            "image_fitting")
 REQUIRED = ("spectral",)      # depend on nothing but Mitsuba and colour-science
 
 
