@@ -14,7 +14,8 @@ loss, averaged over the masked pixels, channels and views:
 with x the render and y the target. By default only pixels where the fitted BSDF is seen
 count (``mask="object"``): the background says nothing about the material. Each restart
 starts from another point (:mod:`.image_models`) and runs ``iterations`` steps, the
-learning rate decaying to 1/10; the restart whose final loss, on a render at 4 x ``spp``
+learning rate decaying to 1/10 (once per 25 steps); the restart whose final loss, on a
+render at 4 x ``spp``
 with a fixed seed, is least wins.
 """
 from __future__ import annotations
@@ -38,8 +39,10 @@ from .optimize import FitResult
 LOSSES = ("l2", "relative_l2", "l1")
 # Relative L2: the target's squared value plus this, so that black pixels do not dominate.
 RELATIVE_EPS = 0.01
-# The learning rate decays exponentially to this fraction of lr over the iterations.
+# The learning rate decays exponentially to this fraction of lr over the iterations, in
+# steps of WINDOW iterations (each new rate is a new recording of the frozen step).
 LR_DECAY_TO = 0.1
+WINDOW = 25
 # The final loss of a restart is measured at this multiple of spp, with a fixed seed.
 FINAL_SPP_FACTOR = 4
 
@@ -142,6 +145,8 @@ class _Problem:
                                         f"BSDF '{bsdf_id}'; check the camera or the BSDF id")
             elif mask is not None:
                 view.mask = np.asarray(mask, dtype=np.float32).reshape(view.target.shape[:2])
+        self.targets = [mi.TensorXf(v.target) for v in self.views]
+        self.masks = [mi.TensorXf(np.repeat(v.mask[:, :, None], 3, axis=2)) for v in self.views]
 
     def restart_values(self, restart, rng):
         """Starting values of the fitted parameters (traverse key -> Dr.Jit value)."""
@@ -173,28 +178,51 @@ class _Problem:
                 params[key] = value
             params.update()
 
-    def params_of(self, view):
-        return self.scene_params[0 if self._bsdf_of_scene is None else self._bsdf_of_scene[id(view.scene)]]
+    def params_index(self, view):
+        return 0 if self._bsdf_of_scene is None else self._bsdf_of_scene[id(view.scene)]
 
 
-def _render(problem, view, integrator, spp, seed):
-    return mi.render(view.scene, params=problem.params_of(view), sensor=view.sensor, spp=spp,
-                     seed=seed, integrator=integrator)
-
-
-def _loss(problem, loss, integrator, spp, seed):
-    total = 0.0
+def _loss(problem, loss, integrator, spp, seed, scenes=None, params=None, targets=None, masks=None):
+    """The loss over every view (the arrays passed explicitly inside a frozen step)."""
+    scenes = [v.scene for v in problem.views] if scenes is None else scenes
+    params = problem.scene_params if params is None else params
+    targets = problem.targets if targets is None else targets
+    masks = problem.masks if masks is None else masks
+    n, total = len(problem.views), 0.0
     for k, view in enumerate(problem.views):
-        image = _render(problem, view, integrator, spp, seed * len(problem.views) + k)
-        mask = mi.TensorXf(np.repeat(view.mask[:, :, None], 3, axis=2))
-        weight = 1.0 / (3.0 * max(float(view.mask.sum()), 1.0) * len(problem.views))
-        total += dr.sum(pixel_loss(loss, image, mi.TensorXf(view.target)) * mask, axis=None) * weight
+        image = mi.render(scenes[k], params=params[problem.params_index(view)], sensor=view.sensor,
+                          spp=spp, seed=seed * n + k, integrator=integrator)
+        weight = 1.0 / (3.0 * max(float(view.mask.sum()), 1.0) * n)
+        total += dr.sum(pixel_loss(loss, image, targets[k]) * masks[k], axis=None) * weight
     return total
+
+
+def _step_function(problem, loss, integrator, spp, recordings, frozen=True):
+    """One Adam step: render every view, backpropagate, update, project.
+
+    Frozen (``dr.freeze``): the traced renders (a Python plugin is traced again at every
+    call otherwise, most of a step's time), backward pass and update are recorded once and
+    replayed. A new learning rate is a new recording, hence it changes once per window.
+    """
+    def step(opt, scenes, params, targets, masks, seed):
+        values = problem.values(opt)
+        for bsdf_params in params:
+            for key, value in values.items():
+                bsdf_params[key] = value
+            bsdf_params.update()
+        total = _loss(problem, loss, integrator, spp, seed, scenes, params, targets, masks)
+        dr.backward(total)
+        opt.step()
+        for p in problem.parameters:
+            opt[p.key] = p.project(opt[p.key])
+        return total
+
+    return dr.freeze(step, enabled=frozen, warn_after=2 * recordings + 4)
 
 
 def fit_image(scene, target, bsdf, model=None, params=None, lobes=2, spp=16, iterations=200,
               loss="l2", seed=0, progress=False, *, restarts=1, lr=0.05, mask="object",
-              integrator=None, max_depth=6) -> ImageFitResult:
+              integrator=None, max_depth=6, frozen=True) -> ImageFitResult:
     """Fit the BSDF ``bsdf`` (an id) of ``scene`` to ``target`` images by differentiable rendering.
 
     ``scene``: a loaded scene or a scene file; ``target``: an H x W x 3 array or EXR path (seen
@@ -204,7 +232,8 @@ def fit_image(scene, target, bsdf, model=None, params=None, lobes=2, spp=16, ite
     from the model's defaults. ``params``: the XML names to fit (default: all of the model's,
     or every differentiable parameter of the scene's BSDF). ``mask``: "object" (pixels where
     the BSDF is seen), None (all pixels), or an H x W array. ``integrator``: a Mitsuba
-    integrator (default ``prb`` with ``max_depth``). The scene's BSDF keeps the fitted values.
+    integrator (default ``prb`` with ``max_depth``). ``frozen``: record the step once with
+    ``dr.freeze`` (False: trace it anew each step). The scene's BSDF keeps the fitted values.
     """
     if loss not in LOSSES:
         raise ShadelabError(f"unknown loss '{loss}': choose one of {', '.join(LOSSES)}")
@@ -224,7 +253,14 @@ def fit_image(scene, target, bsdf, model=None, params=None, lobes=2, spp=16, ite
                    unit="it", leave=False)
     start = time.perf_counter()
     best, restart_losses = None, []
-    decay = LR_DECAY_TO ** (1.0 / max(int(iterations), 1))
+    windows = -(-int(iterations) // WINDOW)
+    decay = LR_DECAY_TO ** (1.0 / windows)
+    step = _step_function(problem, loss, integrator, int(spp), int(restarts) * windows, frozen)
+    scenes = [v.scene for v in problem.views]
+    # No cyclic garbage collection while the frozen step may be recording: Dr.Jit arrays
+    # released by the collector inside a recording abort the process (as in fit()).
+    gc.collect()
+    gc.disable()
     try:
         for restart in range(int(restarts)):
             values = problem.restart_values(restart, rng)
@@ -233,13 +269,11 @@ def fit_image(scene, target, bsdf, model=None, params=None, lobes=2, spp=16, ite
                 opt[p.key] = p.latent(values[p.key])
             history = []
             for it in range(int(iterations)):
-                problem.assign(problem.values(opt))
-                value = _loss(problem, loss, integrator, spp, (seed * 7919 + restart) * 100_003 + it)
-                dr.backward(value)
-                opt.step()
-                for p in problem.parameters:
-                    opt[p.key] = p.project(opt[p.key])
-                opt.set_learning_rate(lr * decay ** (it + 1))
+                seed_it = (seed * 7919 + restart) * 100_003 + it
+                value = step(opt, scenes, problem.scene_params, problem.targets, problem.masks,
+                             mi.UInt32(seed_it % 2 ** 31))
+                if (it + 1) % WINDOW == 0:
+                    opt.set_learning_rate(lr * decay ** ((it + 1) // WINDOW))
                 history.append(float(value.array[0]))
                 if bar is not None:
                     bar.update(1)
@@ -253,8 +287,8 @@ def fit_image(scene, target, bsdf, model=None, params=None, lobes=2, spp=16, ite
             restart_losses.append(final)
             if np.isfinite(final) and (best is None or final < best[0]):
                 best = (final, {k: type(v)(v) for k, v in fitted.items()}, history)
-            gc.collect()
     finally:
+        gc.enable()
         if bar is not None:
             bar.close()
     seconds = time.perf_counter() - start

@@ -278,3 +278,13 @@ def test_report_section_quick(tmp_path):
     assert "cores" in section.markdown and "| spp = 2 |" in section.markdown
     assert section.numbers and all(np.isfinite(v) for v in section.numbers.values())
     assert "recover base colour, roughness and metallic within" in section.headline
+
+
+def test_frozen_step_matches_traced():
+    """dr.freeze replays the recorded step: the same fit as tracing every step anew."""
+    target = _target(DISNEY, res=16, spp=16)
+    fits = [fit_image(sphere_scene({"type": "diffuse"}, res=16), target, "material", model="disney",
+                      params=RECOVERED, spp=2, iterations=30, frozen=frozen)
+            for frozen in (True, False)]
+    np.testing.assert_allclose(fits[0].history, fits[1].history, rtol=1e-5)
+    assert fits[0].params == fits[1].params
