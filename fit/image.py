@@ -255,7 +255,11 @@ def fit_image(scene, target, bsdf, model=None, params=None, lobes=2, spp=16, ite
     best, restart_losses = None, []
     windows = -(-int(iterations) // WINDOW)
     decay = LR_DECAY_TO ** (1.0 / windows)
-    step = _step_function(problem, loss, integrator, int(spp), int(restarts) * windows, frozen)
+    # A replayed step that updates a bitmap texture crashes Dr.Jit 1.5.0 (segmentation
+    # fault reading the loss back): textures are traced every step.
+    textured = any(isinstance(problem.scene_params[0][p.key], mi.TensorXf) for p in problem.parameters)
+    step = _step_function(problem, loss, integrator, int(spp), int(restarts) * windows,
+                          frozen and not textured)
     scenes = [v.scene for v in problem.views]
     # No cyclic garbage collection while the frozen step may be recording: Dr.Jit arrays
     # released by the collector inside a recording abort the process (as in fit()).
