@@ -15,8 +15,8 @@ with x the render and y the target. By default only pixels where the fitted BSDF
 count (``mask="object"``): the background says nothing about the material. Each restart
 starts from another point (:mod:`.image_models`) and runs ``iterations`` steps, the
 learning rate decaying to 1/10 (once per 25 steps); the restart whose final loss, on a
-render at 4 x ``spp``
-with a fixed seed, is least wins.
+render at 4 x ``spp`` with a fixed seed, is least wins. The step is recorded once with
+``dr.freeze`` and replayed (bitmap textures excepted: see :func:`fit_image`).
 """
 from __future__ import annotations
 
@@ -321,7 +321,9 @@ def _result(problem, fitted, final, history, seconds, loss, restart_losses) -> I
     fresnel = getattr(problem.bsdfs[0], "fresnel", None)
     if isinstance(fresnel, str):                  # disney's Fresnel mode (not traversed)
         params["fresnel"] = fresnel
-    theta = [float(x) for p in problem.parameters for x in np.array(fitted[p.key]).ravel()[:64]]
+    # theta: the fitted values, flattened (bitmaps apart: they are in textures).
+    theta = [float(x) for p in problem.parameters if not isinstance(fitted[p.key], mi.TensorXf)
+             for x in np.array(fitted[p.key]).ravel()]
     pixels = int(sum(v.mask.sum() for v in problem.views))
     return ImageFitResult(model=problem.plugin, params=params, loss=final, history=history,
                           seconds=seconds, iterations=len(history), loss_name=loss, samples=pixels,

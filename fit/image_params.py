@@ -46,6 +46,8 @@ _LOBE_PREFIX = re.compile(r"^lobe\d+_")
 VALUE_FIELDS = ("value", "data")
 # Keep a latent a little inside a log range's floor (log(0) is -inf).
 LOG_FLOOR = 1e-6
+# Least max |C_k| a Lafortune lobe is normalised by (C = 0 has no direction).
+C_FLOOR = 1e-6
 
 
 def parameter_name(key: str) -> str | None:
@@ -147,17 +149,20 @@ def load_dict_value(value):
 
 
 def lafortune_axes(values: dict) -> dict:
-    """Lafortune's C of each lobe whose cx, cy, cz are all fitted, normalised per channel to
-    |C| = sqrt(3) (as :mod:`shadelab.fit.models` does): the lobe depends on k_s and |C| only
-    through k_s |C|^p, a valley Adam would crawl along (and |C| > sqrt(3) at a high exponent
-    overflows)."""
-    from .models import C_NORM, EPS
+    """Lafortune's C of each lobe whose cx, cy, cz are all fitted, divided per channel by
+    max(|cx|, |cy|, |cz|). The lobe depends on k_s and C only through k_s (C.)^p, so any
+    scale of C is a gauge choice; this one bounds the lobe's peak by k_s (the largest of
+    C_x wi_x wo_x + C_y wi_y wo_y + C_z wi_z wo_z over unit wi, wo is max |C_k|). fit()'s
+    |C| = sqrt(3) leaves it free: C = (0, 0, sqrt(3)) peaks at sqrt(3)^p, which overflows
+    a render at p in the hundreds, where samples only see the directions they hold.
+    A lobe whose cx and cz are fitted but not cy is isotropic: C_y = C_x."""
     out = dict(values)
     for key in values:
         match = re.match(r"^(lobe\d+)_cx$", key)
         keys = [f"{match.group(1)}_{c}" for c in ("cx", "cy", "cz")] if match else []
-        if keys and all(k in values for k in keys):
-            c = [values[k] for k in keys]
-            scale = C_NORM * dr.rsqrt(dr.maximum(c[0] * c[0] + c[1] * c[1] + c[2] * c[2], EPS))
+        if keys and keys[0] in values and keys[2] in values:
+            c = [values[keys[0]], values.get(keys[1], values[keys[0]]), values[keys[2]]]
+            peak = dr.maximum(dr.maximum(dr.abs(c[0]), dr.abs(c[1])), dr.abs(c[2]))
+            scale = dr.rcp(dr.maximum(peak, C_FLOOR))
             out.update({k: v * scale for k, v in zip(keys, c)})
     return out
