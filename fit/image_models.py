@@ -36,11 +36,10 @@ def default_names(model: str, lobes: int = 2) -> list[str]:
     if model in ("phong", "blinnphong"):
         return ["diffuse_reflectance", "specular_reflectance", "exponent"]
     if model == "lafortune":
-        # No lobeI_cy: isotropic lobes, C_y = C_x (see image_params.lafortune_axes). On a
-        # sphere the tangent frame turns across the surface, so one image hardly tells C_x
-        # from C_y, and a lobe fitted with both free relights worse.
+        # As fit(): C_x, C_y, C_z free per channel (params without lobeI_cy fit isotropic
+        # lobes, C_y = C_x: see image_params.lafortune_axes).
         return ["diffuse_reflectance"] + [f"lobe{i}_{f}" for i in range(int(lobes))
-                                          for f in ("ks", "cx", "cz", "exponent")]
+                                          for f in ("ks", "cx", "cy", "cz", "exponent")]
     scalars = DISNEY_SCALARS if model == "disney" else PRINCIPLED_SCALARS
     return ["base_color", *scalars]
 

@@ -151,8 +151,8 @@ def _relit_error(bsdf, relit, mask):
 @pytest.mark.slow
 @pytest.mark.parametrize("model", [
     pytest.param("lafortune", marks=pytest.mark.xfail(
-        reason="not met yet: a 2-lobe Lafortune fitted to one image relights at 2.7x the error "
-               "of the 1e5-sample fit (measured, l2, 300 steps; see README)", strict=False)),
+        reason="not met yet: a 2-lobe Lafortune fitted to one image relights at 2.0-2.5x the error "
+               "of the 1e5-sample fit (measured: l2, 3 restarts x 200 steps; see README)", strict=False)),
     "disney"])
 def test_measured_material_relit_as_well_as_a_dense_fit(model):
     """Fitted to one image of a measured RGL material, a model relit from another direction
@@ -161,8 +161,9 @@ def test_measured_material_relit_as_well_as_a_dense_fit(model):
     target, relit = _target(measured), _target(measured, light=RELIGHT)
     scene = sphere_scene(measured, light=RELIGHT)
     mask = object_mask(scene, 0, [scene.shapes()[0].bsdf()]) > 0.99
+    # Lafortune's landscape has several basins (as in fit()): three restarts.
     from_image = fit_image(sphere_scene({"type": "diffuse"}), target, "material", model=model, lobes=2,
-                           spp=8, iterations=200)
+                           spp=8, iterations=200, restarts=3 if model == "lafortune" else 1)
     from_samples = fit(sample_bsdf(measured, 100_000, seed=0), model=model, lobes=2)
     e_image = _relit_error({"type": from_image.model, **from_image.params}, relit, mask)
     e_samples = _relit_error({"type": from_samples.model, **from_samples.params}, relit, mask)
@@ -192,16 +193,14 @@ def texel_weights(n):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(reason="not met yet: area-weighted texel RMSE 0.042 measured (bar 0.03) at 150 "
-                          "steps, lr 0.02, 4 spp, 64x64 views", strict=False)
 def test_texture_from_four_views():
     cameras = [(4 * np.cos(a) * np.cos(e), 4 * np.sin(e), 4 * np.sin(a) * np.cos(e))
                for a, e in ((0.3, 0.6), (0.3 + np.pi / 2, -0.6), (0.3 + np.pi, 0.6), (0.3 + 3 * np.pi / 2, -0.6))]
     truth = _texture()
-    targets = render_views(sphere_scene(_textured(truth), cameras=cameras, res=64), spp=128)
-    scene = sphere_scene(_textured(np.full_like(truth, 0.5)), cameras=cameras, res=64)
-    result = fit_image(scene, list(enumerate(targets)), "material", params=["base_color"], spp=4,
-                       iterations=150, lr=0.02)
+    targets = render_views(sphere_scene(_textured(truth), cameras=cameras), spp=512)
+    scene = sphere_scene(_textured(np.full_like(truth, 0.5)), cameras=cameras)
+    result = fit_image(scene, list(enumerate(targets)), "material", params=["base_color"], spp=8,
+                       iterations=200, lr=0.02)
     fitted = result.textures["base_color"]
     w = texel_weights(truth.shape[0])[:, :, None]
     rmse = float(np.sqrt(np.sum(w * (fitted - truth) ** 2) / (3 * np.sum(w))))
