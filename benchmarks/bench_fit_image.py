@@ -14,6 +14,7 @@ import shadelab
 from _common import Bench, best_times   # benchmarks/ is on sys.path as a script
 
 PARAMS = ("base_color", "roughness", "metallic")
+SPP = 8
 
 
 def main():
@@ -30,23 +31,20 @@ def main():
     def step_time(model):
         def run():
             result = fit_image(sphere_scene({"type": "diffuse"}, res=res), target, "material", model=model,
-                               params=PARAMS, spp=8, iterations=iterations)
+                               params=PARAMS, spp=SPP, iterations=iterations)
             # The fit's own clock (Adam steps and the final loss), least of the runs.
             seconds[model] = min(seconds.get(model, float("inf")), result.seconds / result.iterations)
         return run
 
-    lines = []
-    for spp in (8,):
-        best_times([step_time("disney"), step_time("principled")], repeats)
-        ours, ref = seconds["disney"], seconds["principled"]
-        ratio = bench.line(f"prb step {res}x{res} {spp} spp (s)", ours, ref)
-        lines.append((spp, ours, ref, ratio))
+    best_times([step_time("disney"), step_time("principled")], repeats)
+    ours, ref = seconds["disney"], seconds["principled"]
+    ratio = bench.line(f"prb step {res}x{res} {SPP} spp (s)", ours, ref)
     bench.write_summary("\n".join([
         "# Fitting from images: cost per Adam step", "",
         f"`{bench.command}`: {res}x{res} pixels, {iterations} steps per fit, the best of {repeats} "
         "fits after an untimed one (compilation). One step = prb render + backward pass + Adam update.",
         "", bench.raw_lines(), "",
-        f"disney (ours) costs {lines[0][3]:.2f}x principled (the built-in) per step."]))
+        f"disney (ours) costs {ratio:.2f}x principled (the built-in) per step."]))
 
 
 if __name__ == "__main__":
