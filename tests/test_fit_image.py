@@ -94,9 +94,11 @@ def test_replaced_bsdf_is_not_seen():
     replaced give the same fit."""
     target = _target(DISNEY, res=24, spp=32)
     fits = [fit_image(sphere_scene(old, res=24), target, "material", model="disney", params=RECOVERED,
-                      spp=2, iterations=5).params
+                      spp=2, iterations=5)
             for old in ({"type": "diffuse"}, DISNEY)]
-    assert fits[0] == fits[1]
+    # Equal up to the order of the backward pass's parallel sums (not bit-exact).
+    np.testing.assert_allclose(fits[0].theta, fits[1].theta, atol=1e-4)
+    assert fits[0].params.keys() == fits[1].params.keys()
 
 
 def test_ranges_respected():
