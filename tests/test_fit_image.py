@@ -295,3 +295,9 @@ def test_frozen_step_matches_traced():
             for frozen in (True, False)]
     np.testing.assert_allclose(fits[0].history, fits[1].history, rtol=1e-5)
     np.testing.assert_allclose(fits[0].theta, fits[1].theta, rtol=1e-5, atol=1e-6)
+
+
+def test_bsdf_without_differentiable_parameters():
+    scene = sphere_scene({"type": "twosided", "bsdf": {"type": "diffuse"}}, res=16)
+    with pytest.raises(ShadelabError, match="no differentiable parameters"):
+        fit_image(scene, np.zeros((16, 16, 3)), "material")
