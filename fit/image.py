@@ -220,6 +220,13 @@ def _step_function(problem, loss, integrator, spp, recordings, frozen=True):
     return dr.freeze(step, enabled=frozen, warn_after=2 * recordings + 4)
 
 
+def _set_learning_rates(opt, problem, lr):
+    opt.set_learning_rate(lr)
+    scaled = {p.key: lr * p.lr_scale for p in problem.parameters if p.lr_scale != 1.0}
+    if scaled:
+        opt.set_learning_rate(scaled)
+
+
 def fit_image(scene, target, bsdf, model=None, params=None, lobes=2, spp=16, iterations=200,
               loss="l2", seed=0, progress=False, *, restarts=1, lr=0.05, mask="object",
               integrator=None, max_depth=6, frozen=True) -> ImageFitResult:
@@ -271,13 +278,14 @@ def fit_image(scene, target, bsdf, model=None, params=None, lobes=2, spp=16, ite
             opt = mi.ad.Adam(lr=lr)
             for p in problem.parameters:
                 opt[p.key] = p.latent(values[p.key])
+            _set_learning_rates(opt, problem, lr)
             history = []
             for it in range(int(iterations)):
                 seed_it = (seed * 7919 + restart) * 100_003 + it
                 value = step(opt, scenes, problem.scene_params, problem.targets, problem.masks,
                              mi.UInt32(seed_it % 2 ** 31))
                 if (it + 1) % WINDOW == 0:
-                    opt.set_learning_rate(lr * decay ** ((it + 1) // WINDOW))
+                    _set_learning_rates(opt, problem, lr * decay ** ((it + 1) // WINDOW))
                 history.append(float(value.array[0]))
                 if bar is not None:
                     bar.update(1)

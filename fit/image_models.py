@@ -8,6 +8,8 @@ same (roughness, metallic) cycle for Disney, the same Lafortune lobe kinds).
 """
 from __future__ import annotations
 
+import math
+
 from shadelab.errors import ShadelabError
 
 from .models import LOBE_KINDS, Disney
@@ -18,6 +20,9 @@ DISNEY_SCALARS = Disney.SCALARS
 PRINCIPLED_SCALARS = tuple("flatness" if k == "subsurface" else k for k in Disney.SCALARS)
 # Exponents of the Phong family's restarts: broad to sharp.
 PHONG_EXPONENTS = (10.0, 50.0, 200.0, 1000.0)
+# Lafortune's diffuse start per restart: an image does not say how much of the light the
+# lobes reflect, so restarts try a dim, a middle and a bright base.
+LAFORTUNE_KD = (0.2, 0.05, 0.4)
 
 
 def _rgb(v):
@@ -51,14 +56,18 @@ def start_dict(model: str, lobes: int = 2, restart: int = 0) -> dict:
         return {"type": model, "diffuse_reflectance": _rgb(0.4), "specular_reflectance": _rgb(0.2),
                 "exponent": PHONG_EXPONENTS[restart % len(PHONG_EXPONENTS)]}
     if model == "lafortune":
-        d = {"type": "lafortune", "diffuse_reflectance": _rgb(0.4)}
+        d = {"type": "lafortune", "diffuse_reflectance": _rgb(LAFORTUNE_KD[restart % len(LAFORTUNE_KD)])}
         for i in range(int(lobes)):
             # Lobe 0 forward; the others cycle through the kinds of lobe, one combination
             # per restart (as fit()'s Lafortune.initial).
             kind = 0 if i == 0 else (restart + i - 1) % len(LOBE_KINDS)
             exponent = 10.0 ** (1.0 + 1.5 * i / max(int(lobes) - 1, 1)) if kind == 0 else 5.0
             cx, cy, cz = LOBE_KINDS[kind]
-            d.update({f"lobe{i}_ks": _rgb(0.5 / int(lobes)), f"lobe{i}_cx": _rgb(cx),
+            # k_s for a lobe albedo of about 0.5 / lobes: the lobe integrates to about
+            # k_s 2 pi / (p + 2), so a sharp lobe started at the broad one's k_s would be
+            # invisible in the image and get no gradient.
+            ks = 0.5 / int(lobes) * (exponent + 2) / (2 * math.pi)
+            d.update({f"lobe{i}_ks": _rgb(ks), f"lobe{i}_cx": _rgb(cx),
                       f"lobe{i}_cy": _rgb(cy), f"lobe{i}_cz": _rgb(cz), f"lobe{i}_exponent": exponent})
         return d
     roughness, metallic = Disney.STARTS[restart % len(Disney.STARTS)]

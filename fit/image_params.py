@@ -41,6 +41,10 @@ RANGES = {
     "ext_ior": (1.0, INF), "cx": FREE, "cy": FREE, "cz": FREE, "matrix": FREE,
 }
 _LOBE_PREFIX = re.compile(r"^lobe\d+_")
+# Learning rate multipliers. A Lafortune axis entry moves the lobe's peak by an amount that
+# grows with the exponent (a 5% change in C_x / C_z at p = 100 is a factor e^5 off the
+# peak): with the common rate the axes thrash while k_s and p settle.
+LR_SCALE = {"cx": 0.2, "cy": 0.2, "cz": 0.2, "matrix": 0.2}
 # Traverse fields that hold a texture's values; other fields (to_uv, sampling rates) are
 # not material parameters.
 VALUE_FIELDS = ("value", "data")
@@ -75,6 +79,10 @@ class FitParameter:
     key: str
     low: float
     high: float
+
+    @property
+    def lr_scale(self) -> float:
+        return LR_SCALE.get(_LOBE_PREFIX.sub("", self.name), 1.0)
 
     @property
     def log_scale(self) -> bool:

@@ -153,7 +153,7 @@ def _relit_error(bsdf, relit, mask):
 @pytest.mark.slow
 @pytest.mark.parametrize("model", [
     pytest.param("lafortune", marks=pytest.mark.xfail(
-        reason="not met yet: a 2-lobe Lafortune fitted to one image relights at 2.0-2.5x the error "
+        reason="not met yet: a 2-lobe Lafortune fitted to one image relights at 2.1x the error "
                "of the 1e5-sample fit (measured: l2, 3 restarts x 200 steps; see README)", strict=False)),
     "disney"])
 def test_measured_material_relit_as_well_as_a_dense_fit(model):
