@@ -51,7 +51,8 @@ class Study:
 
     def targets(self, views):
         if views not in self._targets:
-            self._targets[views] = self._render(self._scene(TRUTH, cameras=cameras(views), res=self.res), spp=256)
+            scene = self._scene(TRUTH, cameras=cameras(views), res=self.res)
+            self._targets[views] = self._render(scene, spp=256)
         return self._targets[views]
 
     def run(self, spp, iterations, views):
