@@ -1,0 +1,445 @@
+"""The explorer's materials: parameter declarations -> controls, and BRDF values from the plugins.
+
+Every control comes from a plugin's own declarations (``shadelab.plugins.params``): a new
+plugin with a ``PARAMS`` tuple appears in the explorer with no front-end work. Mitsuba's
+``principled`` has no shadelab declaration, so it gets one here, with the ranges and defaults
+of Mitsuba 3.9.1's documentation, in the same ``Param`` class.
+
+Values are always computed by the real plugins: ``mi.load_dict({"type": model, **params})``
+then ``bsdf.eval(ctx, si, wo)``, vectorised over directions (through the fitter's
+``bsdf_function``, which divides out cos(theta_o)). Measured sources are materials too:
+an RGL ``.bsdf`` or an XML ``<bsdf>`` is a loaded Mitsuba BSDF without controls, a MERL
+table a lookup function, a fit JSON its plugin with the fitted values as the starting point.
+
+Every call into Mitsuba here must come from one thread (the app runs them on a single
+worker): loaded objects are cached and updated in place through ``mi.traverse``.
+"""
+from __future__ import annotations
+
+import math
+import os
+from collections import OrderedDict
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from shadelab.errors import ShadelabError
+from shadelab.plugins.params import Param, declarations
+
+# Mitsuba 3.9.1's principled BSDF, as its documentation states it (all textures in [0, 1];
+# ``eta`` is optional and replaces ``specular``, so it is not offered as a control).
+PRINCIPLED = tuple(
+    [Param("base_color", "colour", 0.0, 1.0, 0.5, True, "base colour (albedo or metal f0)", ())] +
+    [Param(name, "float", 0.0, 1.0, default, True, doc, ()) for name, default, doc in (
+        ("roughness", 0.5, "microfacet roughness (alpha = roughness^2)"),
+        ("metallic", 0.0, "metallic / dielectric blend"),
+        ("specular", 0.5, "dielectric f0 = 0.08 specular"),
+        ("spec_tint", 0.0, "tints the dielectric specular toward base_color"),
+        ("anisotropic", 0.0, "aspect of the GGX lobe"),
+        ("sheen", 0.0, "retro-reflective sheen at grazing angles"),
+        ("sheen_tint", 0.0, "tints the sheen toward base_color"),
+        ("clearcoat", 0.0, "weight of the clear-coat lobe"),
+        ("clearcoat_gloss", 0.0, "gloss of the clear-coat lobe"),
+        ("spec_trans", 0.0, "specular transmission weight"),
+        ("flatness", 0.0, "blend toward the flat (subsurface) diffuse"))])
+
+# Templated declarations ("lobe{i}_ks") are offered for this many repetitions; the API takes
+# any index the plugin accepts.
+REPEATS = 1
+
+COLOUR_KINDS = ("colour", "color", "rgb", "spectrum", "texture")
+MAX_SLICE = 4096
+MAX_LOBE = 256
+
+
+def plugin_declarations(plugin: str) -> tuple:
+    """The Param tuple of a shadelab plugin, or of Mitsuba's principled."""
+    return PRINCIPLED if plugin == "principled" else tuple(declarations(plugin))
+
+
+def expand(params) -> list:
+    """Templated names ("lobe{i}_ks") as REPEATS concrete ones; other names as they are."""
+    out = []
+    for p in params:
+        if "{i}" in p.name:
+            out += [_renamed(p, p.name.format(i=i)) for i in range(REPEATS)]
+        else:
+            out.append(p)
+    return out
+
+
+def _renamed(p, name):
+    import dataclasses
+    return dataclasses.replace(p, name=name)
+
+
+def control_kind(p) -> str | None:
+    """float, colour or choice; None for what has no control (free strings, optional params)."""
+    if p.choices:
+        return "choice"
+    if p.default is None:
+        return None
+    if p.kind in COLOUR_KINDS:
+        return "colour"
+    if p.kind in ("float", "int", "integer"):
+        return "float"
+    return None
+
+
+def _finite(x):
+    return None if x is None or not math.isfinite(float(x)) else float(x)
+
+
+def control(p, default=None) -> dict:
+    """The JSON of one control: {name, kind, min, max, default, choices, doc}."""
+    kind = control_kind(p)
+    value = p.default if default is None else default
+    if isinstance(value, dict):
+        value = list(value["value"])
+    if kind == "float" and isinstance(value, (list, tuple)):
+        kind = "triple"     # a per-channel float (a fit's RGB exponent): one scale of its ratios
+    return {"name": p.name, "kind": kind, "min": _finite(p.low) if kind != "choice" else None,
+            "max": _finite(p.high) if kind != "choice" else None, "default": value,
+            "choices": list(p.choices), "doc": p.doc}
+
+
+# --- materials ------------------------------------------------------------------------
+
+@dataclass
+class Material:
+    """One entry of the model list.
+
+    ``plugin``: the Mitsuba plugin type (None for a MERL table); ``params``: the controls'
+    declarations; ``defaults``: starting values (a fit's, else the declarations');
+    ``fixed``: a loaded mi.BSDF or a lookup function for a measured material without controls.
+    """
+
+    name: str
+    plugin: str | None
+    params: tuple = ()
+    defaults: dict = field(default_factory=dict)
+    fixed: object = None
+    source: str | None = None      # the file a measured or fitted material came from
+    xml: str | None = None         # the <bsdf> text of an XML source, for export
+
+    @property
+    def controls(self):
+        return [p for p in self.params if control_kind(p) is not None]
+
+    def describe(self) -> dict:
+        return {"name": self.name, "plugin": self.plugin,
+                "params": [control(p, self.defaults.get(p.name)) for p in self.controls],
+                "renders": self.plugin is not None or is_bsdf(self.fixed)}
+
+
+def is_bsdf(obj):
+    import mitsuba as mi
+    return isinstance(obj, mi.BSDF)
+
+
+def analytic_materials() -> list[Material]:
+    """Every registered shadelab BSDF (with declarations) and principled."""
+    from shadelab import plugins
+    out = []
+    for name in plugins.registered("bsdfs") + ["principled"]:
+        params = expand(plugin_declarations(name))
+        out.append(Material(name, name, tuple(params), {p.name: p.default for p in params}))
+    return out
+
+
+def load_source(path: str, display: str | None = None) -> Material:
+    """A measured ("measured: name") or fitted ("fitted: name") material from a file.
+
+    .binary: MERL (shadelab.fit.merl); .bsdf: RGL through Mitsuba's ``measured``; .xml: one
+    <bsdf> (shadelab.fit.sources); .json: a shadelab fit (FitResult), the fitted plugin with
+    the fitted values as its starting point. ``display`` names it (default: the file stem).
+    """
+
+    try:
+        return _load_source(path, display)
+    except ShadelabError:
+        raise
+    except (ValueError, OSError, RuntimeError, KeyError, TypeError) as e:
+        # The readers' own checks give ShadelabErrors; anything else is a file they choke on.
+        raise ShadelabError(f"{path}: cannot be read ({type(e).__name__}: {e})") from None
+
+
+def _load_source(path, display):
+    from shadelab.fit import FitResult, load_merl
+    from shadelab.fit.sources import bsdf_from_file
+
+    ext = os.path.splitext(path)[1].lower()
+    stem = display or os.path.splitext(os.path.basename(path))[0]
+    if ext == ".binary":
+        return Material(f"measured: {stem}", None, fixed=load_merl(path), source=path)
+    if ext == ".bsdf":
+        return Material(f"measured: {stem}", None, fixed=bsdf_from_file(path), source=path)
+    if ext == ".xml":
+        bsdf = bsdf_from_file(path)
+        with open(path, encoding="utf-8", errors="replace") as f:
+            text = f.read()
+        return Material(f"measured: {stem}", None, fixed=bsdf, source=path, xml=text)
+    if ext == ".json":
+        try:
+            with open(path, encoding="utf-8") as f:
+                fit = FitResult.from_json(f.read())
+        except (ValueError, TypeError) as e:
+            raise ShadelabError(f"{path}: not a shadelab fit JSON ({e}); give the file "
+                                "`shadelab fit --json` wrote") from None
+        params = expand(plugin_declarations(fit.model))
+        defaults = {p.name: p.default for p in params}
+        for name, value in fit.params.items():
+            defaults[name] = list(value["value"]) if isinstance(value, dict) else value
+        known = {p.name for p in params}
+        # A fit with more lobes than REPEATS shows them too: its names are the templates'.
+        extra = [_renamed(_template(fit.model, n), n) for n in fit.params if n not in known
+                 and _template(fit.model, n) is not None]
+        return Material(f"fitted: {stem}", fit.model, tuple(params + extra), defaults, source=path)
+    raise ShadelabError(f"{path}: unknown source type '{ext}'; give a .bsdf (RGL), .binary "
+                        "(MERL), .json (shadelab fit) or .xml (one <bsdf>)")
+
+
+def _template(plugin, name):
+    """The templated declaration ("lobe{i}_ks") that a concrete name ("lobe3_ks") instantiates."""
+    import re
+    for p in plugin_declarations(plugin):
+        if "{i}" in p.name and re.fullmatch(re.escape(p.name).replace(r"\{i\}", r"\d+"), name):
+            return p
+    return None
+
+
+# --- request values -------------------------------------------------------------------
+
+def check_values(material: Material, given: dict | None) -> dict:
+    """The material's defaults updated with ``given``; every value checked against its declaration."""
+    given = given or {}
+    if not isinstance(given, dict):
+        raise ShadelabError("params must be an object {name: value}")
+    controls = {p.name: p for p in material.controls}
+    unknown = sorted(set(given) - set(controls))
+    if unknown:
+        names = ", ".join(controls) or "none"
+        raise ShadelabError(f"{material.name} has no parameter '{unknown[0]}'; its parameters: {names}")
+    values = {}
+    for name, p in controls.items():
+        value = given.get(name, material.defaults.get(name))
+        values[name] = _checked(p, value)
+    return values
+
+
+def _checked(p, value):
+    kind = control_kind(p)
+    if kind == "choice":
+        if value not in p.choices:
+            raise ShadelabError(f"{p.name} = {value!r}: choose one of {', '.join(map(str, p.choices))}")
+        return value
+    numbers = value if isinstance(value, (list, tuple)) else [value]
+    if len(numbers) not in (1, 3):
+        raise ShadelabError(f"{p.name}: expected a number or [r, g, b]")
+    try:
+        numbers = [float(v) for v in numbers]
+    except (TypeError, ValueError):
+        raise ShadelabError(f"{p.name} = {value!r} is not a number") from None
+    low = -math.inf if p.low is None else float(p.low)
+    high = math.inf if p.high is None else float(p.high)
+    for v in numbers:
+        if not math.isfinite(v) or v < low or v > high:
+            raise ShadelabError(f"{p.name} = {v:g} is outside its range [{low:g}, {high:g}]")
+    if kind == "colour":
+        return numbers * 3 if len(numbers) == 1 else numbers
+    return numbers[0] if len(numbers) == 1 else numbers    # a float per channel
+
+
+def plugin_dict(material: Material, values: dict) -> dict:
+    """The ``mi.load_dict`` dict of a material with checked values (colours as RGB)."""
+    out = {"type": material.plugin}
+    for p in material.controls:
+        v = values[p.name]
+        out[p.name] = {"type": "rgb", "value": list(v)} if isinstance(v, list) else v
+    return out
+
+
+def to_xml(material: Material, values: dict) -> str:
+    """The current material as a Mitsuba ``<bsdf>`` snippet that loads with the values set."""
+    if material.plugin is None:
+        if material.xml is not None:
+            return material.xml
+        if is_bsdf(material.fixed):
+            return (f'<bsdf type="measured">\n    <string name="filename" '
+                    f'value="{_xml_attr(os.path.abspath(material.source))}"/>\n</bsdf>\n')
+        raise ShadelabError(f"{material.name} is a MERL table, which has no Mitsuba plugin; "
+                            "fit a model to it (`shadelab fit`) and export the fit")
+    lines = [f'<bsdf type="{material.plugin}">']
+    for p in material.controls:
+        v = values[p.name]
+        kind = control_kind(p)
+        if isinstance(v, list):
+            lines.append(f'    <rgb name="{p.name}" value="{", ".join(f"{c:.9g}" for c in v)}"/>')
+        elif kind == "choice":
+            lines.append(f'    <string name="{p.name}" value="{_xml_attr(str(v))}"/>')
+        else:
+            lines.append(f'    <float name="{p.name}" value="{v:.9g}"/>')
+    lines.append("</bsdf>")
+    return "\n".join(lines) + "\n"
+
+
+def _xml_attr(text):
+    from xml.sax.saxutils import quoteattr
+    return quoteattr(text)[1:-1]
+
+
+# --- loaded BSDFs, updated in place -------------------------------------------------
+
+class BSDFCache:
+    """Loaded plugins, one per material, updated through ``mi.traverse`` when only values change.
+
+    Loading a plugin bakes its values into the traced kernels as literals, so every new slider
+    value would compile new kernels (tens to hundreds of ms). Updating the traversed parameters
+    instead keeps the kernels. A value the plugin does not traverse (a mode string, or one that
+    changes its structure, such as disney's spec_trans turning on) reloads it.
+    """
+
+    def __init__(self, size: int = 16):
+        self.size = size
+        self._items: OrderedDict = OrderedDict()   # material name -> (bsdf, values)
+
+    def get(self, material: Material, values: dict):
+        import mitsuba as mi
+
+        if material.plugin is None:
+            return material.fixed
+        entry = self._items.get(material.name)
+        if entry is not None:
+            bsdf, old = entry
+            changed = {k: v for k, v in values.items() if v != old.get(k)}
+            if not changed:
+                self._items.move_to_end(material.name)
+                return bsdf
+            params = mi.traverse(bsdf)
+            keys = {k: _traverse_key(params, k) for k in changed}
+            if all(keys.values()):
+                try:
+                    for name, value in changed.items():
+                        params[keys[name]] = opaque_like(params[keys[name]], value)
+                    params.update()
+                except (TypeError, RuntimeError):
+                    pass        # a float became a triple or back: load it anew below
+                else:
+                    self._items[material.name] = (bsdf, dict(values))
+                    self._items.move_to_end(material.name)
+                    return bsdf
+        bsdf = load(plugin_dict(material, values))
+        self._items[material.name] = (bsdf, dict(values))
+        self._items.move_to_end(material.name)
+        while len(self._items) > self.size:
+            self._items.popitem(last=False)
+        return bsdf
+
+
+def opaque_like(current, value):
+    """``value`` in the type of a traversed parameter, opaque: a literal would be baked into
+    the kernels and compile new ones for every value."""
+    import drjit as dr
+    kind = type(current)
+    new = kind(*value) if isinstance(value, (list, tuple)) else kind(value)
+    if dr.is_jit_v(new):
+        dr.make_opaque(new)
+    return new
+
+
+def _traverse_key(params, name):
+    for key in (f"{name}.value", name):
+        if key in params.keys():
+            return key
+    return None
+
+
+def load(d: dict):
+    """mi.load_dict with the plugin's own one-line error as a ShadelabError."""
+    import mitsuba as mi
+    from shadelab.scenes import mitsuba_message
+    try:
+        return mi.load_dict(d)
+    except ShadelabError:
+        raise
+    except Exception as e:
+        cause = e
+        while cause.__cause__ is not None:
+            cause = cause.__cause__
+        if isinstance(cause, ShadelabError):
+            raise ShadelabError(str(cause)) from None
+        raise ShadelabError(f"{d.get('type')}: {mitsuba_message(e)}") from None
+
+
+def brdf_function(bsdf_or_table):
+    """f(wi, wo) -> (N, 3) numpy BRDF values (without the cosine) of a BSDF or a MERL table."""
+    if is_bsdf(bsdf_or_table):
+        from shadelab.fit import bsdf_function
+        return bsdf_function(bsdf_or_table)
+    return bsdf_or_table
+
+
+# --- views ------------------------------------------------------------------------------
+
+def incidence_slice(f, theta_i_deg: float, n: int):
+    """The BRDF in the plane of incidence: theta_o in (-90, 90) degrees, n cell centres.
+
+    wi = (sin theta_i, 0, cos theta_i); wo = (-sin theta_o, 0, cos theta_o), so positive
+    theta_o lies on the mirror side and the specular peak sits at theta_o = theta_i.
+    Cell centres keep every wo strictly above the horizon.
+    """
+    theta_o = -90.0 + 180.0 * (np.arange(n) + 0.5) / n
+    ti, to = np.radians(theta_i_deg), np.radians(theta_o)
+    wi = np.tile([np.sin(ti), 0.0, np.cos(ti)], (n, 1))
+    wo = np.stack([-np.sin(to), np.zeros(n), np.cos(to)], axis=1)
+    return theta_o, np.asarray(f(wi, wo), dtype=np.float64)
+
+
+def lobe_surface(f, theta_i_deg: float, n_theta: int, n_phi: int):
+    """The 3D lobe for the current incidence: points f_lum(wi, wo) wo over the hemisphere of wo.
+
+    Returns x, y, z (n_theta x n_phi) and the radius (luminance of f), with wo's azimuth
+    measured from the mirror direction, as in the slice.
+    """
+    theta = np.radians(90.0) * np.arange(n_theta) / max(n_theta - 1, 1) * 0.999
+    phi = 2.0 * np.pi * np.arange(n_phi) / max(n_phi - 1, 1)
+    t, ph = np.meshgrid(theta, phi, indexing="ij")
+    wo = np.stack([-np.sin(t) * np.cos(ph), -np.sin(t) * np.sin(ph), np.cos(t)], axis=-1).reshape(-1, 3)
+    ti = np.radians(theta_i_deg)
+    wi = np.tile([np.sin(ti), 0.0, np.cos(ti)], (len(wo), 1))
+    rgb = np.nan_to_num(np.asarray(f(wi, wo), dtype=np.float64))
+    r = (rgb @ np.array([0.212671, 0.715160, 0.072169])).reshape(t.shape)   # linear sRGB Y
+    return [r * wo[:, k].reshape(t.shape) for k in range(3)], r
+
+
+def directional_albedo(bsdf_or_table, n_theta: int = 46, spp: int = 4096, seed: int = 0):
+    """rho(theta_i) = integral f cos(theta_o) dwo, per channel, for theta_i in [0, 90) degrees.
+
+    A Mitsuba BSDF: the mean of its sample weights (importance sampled, as pbrt-v4's energy
+    test); a MERL table: the mean of pi f over cosine-distributed directions (stratified).
+    """
+    import drjit as dr
+    import mitsuba as mi
+
+    theta_i = 89.0 * np.arange(n_theta) / max(n_theta - 1, 1)
+    rng = np.random.default_rng(seed)
+    m = int(np.sqrt(spp))
+    u = (np.stack(np.meshgrid(np.arange(m), np.arange(m), indexing="ij"), -1).reshape(-1, 2)
+         + rng.random((m * m, 2))) / m
+    u = np.tile(u, (n_theta, 1))
+    ti = np.repeat(np.radians(theta_i), m * m)
+    wi = np.stack([np.sin(ti), np.zeros_like(ti), np.cos(ti)], axis=1)
+    if is_bsdf(bsdf_or_table):
+        si = dr.zeros(mi.SurfaceInteraction3f, len(wi))
+        si.wi = mi.Vector3f(*wi.T)
+        si.n = mi.Normal3f(0, 0, 1)
+        si.sh_frame = mi.Frame3f(si.n)
+        si.uv = mi.Point2f(0.5, 0.5)
+        sample1 = mi.Float(rng.random(len(wi)))
+        _, weight = bsdf_or_table.sample(mi.BSDFContext(), si, sample1, mi.Point2f(*u.T))
+        w = np.nan_to_num(np.array(mi.Color3f(weight), dtype=np.float64).T)
+    else:
+        r, phi = np.sqrt(u[:, 0]), 2 * np.pi * u[:, 1]
+        wo = np.stack([r * np.cos(phi), r * np.sin(phi), np.sqrt(np.maximum(1 - u[:, 0], 0))], 1)
+        w = np.pi * np.nan_to_num(np.asarray(bsdf_or_table(wi, wo), dtype=np.float64))
+    return theta_i, w.reshape(n_theta, m * m, 3).mean(axis=1)

@@ -1,0 +1,181 @@
+"""The explorer's images: a lit sphere and a tessellated sphere, rendered by Mitsuba with the
+plugin itself, and the lights tab's profiles measured through the emitter plugins.
+
+Scenes are cached per (BSDF object, light, size, ...): the BSDF is updated in place by
+models.BSDFCache, so a new slider value re-renders the same scene with the same kernels.
+All of it runs on the app's single Mitsuba worker thread.
+"""
+from __future__ import annotations
+
+import io
+import os
+from collections import OrderedDict
+
+import numpy as np
+
+from shadelab.errors import ShadelabError
+
+SCENES_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))), "scenes")
+STUDIO_PROBE = os.path.join(SCENES_DIR, "probes", "studio.exr")
+TESSELLATION_SCENE = os.path.join(SCENES_DIR, "shading_tessellation.py")
+LIGHTS = ("point", "directional", "studio")
+SHADINGS = ("flat", "gouraud", "pixel")
+MAX_WIDTH = 1024
+MAX_SPP = 1024
+
+# Camera on -y looking at the unit sphere, up +z (the probe's up); the key light up, right and
+# in front. Not on the sphere's pole axis: there dp/du is orthogonal to every view direction,
+# and anisotropic terms (lafortune's cx, disney's anisotropic) would not show.
+_CAMERA = {"origin": [0.0, -4.0, 0.0], "target": [0.0, 0.0, 0.0], "up": [0.0, 0.0, 1.0]}
+_KEY_POSITION = [2.5, -3.5, 2.5]
+
+
+def _light(kind: str) -> dict:
+    if kind == "point":
+        return {"type": "point", "position": _KEY_POSITION, "intensity": {"type": "rgb", "value": 30.0}}
+    if kind == "directional":
+        d = -np.asarray(_KEY_POSITION) / np.linalg.norm(_KEY_POSITION)
+        return {"type": "directional", "direction": d.tolist(), "irradiance": {"type": "rgb", "value": 3.0}}
+    if kind == "studio":
+        import mitsuba as mi
+        # The probe is +y up (scenes/probes/make_probe.py), the camera +z up.
+        return {"type": "envmap", "filename": STUDIO_PROBE,
+                "to_world": mi.ScalarTransform4f().rotate([1, 0, 0], 90)}
+    raise ShadelabError(f"light '{kind}' is unknown: choose one of {', '.join(LIGHTS)}")
+
+
+def _sensor(width: int, spp: int, fov: float = 32.0) -> dict:
+    import mitsuba as mi
+    return {"type": "perspective", "fov": fov, "to_world": mi.ScalarTransform4f().look_at(**_CAMERA),
+            "sampler": {"type": "independent", "sample_count": spp},
+            "film": {"type": "hdrfilm", "width": width, "height": width, "rfilter": {"type": "box"}}}
+
+
+def check_image_args(width: int, spp: int) -> None:
+    if not 8 <= int(width) <= MAX_WIDTH:
+        raise ShadelabError(f"width {width} is outside [8, {MAX_WIDTH}]")
+    if not 1 <= int(spp) <= MAX_SPP:
+        raise ShadelabError(f"spp {spp} is outside [1, {MAX_SPP}]")
+
+
+class SceneCache:
+    """Loaded scenes by key, least recently used dropped first (their memory with them)."""
+
+    def __init__(self, size: int = 8):
+        self.size = size
+        self._items: OrderedDict = OrderedDict()
+
+    def get(self, key, build):
+        import mitsuba as mi
+        entry = self._items.get(key)
+        if entry is None:
+            entry = self._items[key] = mi.load_dict(build())
+            while len(self._items) > self.size:
+                self._items.popitem(last=False)
+        self._items.move_to_end(key)
+        return entry
+
+
+def sphere_image(cache: SceneCache, bsdf, light: str, width: int, spp: int, seed: int = 0) -> np.ndarray:
+    """A unit sphere with ``bsdf`` (a loaded plugin) under one light: linear RGB, width x width."""
+    import mitsuba as mi
+
+    check_image_args(width, spp)
+    if light not in LIGHTS:
+        raise ShadelabError(f"light '{light}' is unknown: choose one of {', '.join(LIGHTS)}")
+
+    def build():
+        return {"type": "scene", "integrator": {"type": "path", "max_depth": 8},
+                "sensor": _sensor(width, spp), "light": _light(light),
+                "sphere": {"type": "sphere", "bsdf": bsdf}}
+
+    # The BSDF object itself is in the key (not its id, which a new object could reuse).
+    scene = cache.get(("sphere", bsdf, light, width), build)
+    return np.array(mi.render(scene, spp=spp, seed=seed))
+
+
+def tessellated_image(cache: SceneCache, bsdf, n: int, shading: str, width: int, spp: int = 4) -> np.ndarray:
+    """scenes/shading_tessellation.py's UV sphere at n x n, shaded flat, Gouraud or per pixel by
+    the ``local`` integrator, with ``bsdf`` in place of its material."""
+    import mitsuba as mi
+    from shadelab import meshes, scenes
+
+    check_image_args(width, spp)
+    if shading not in SHADINGS:
+        raise ShadelabError(f"shading '{shading}' is unknown: choose one of {', '.join(SHADINGS)}")
+    if not 1 <= int(n) <= 64:
+        raise ShadelabError(f"tessellation n = {n} is outside [1, 64]")
+
+    def build():
+        d = scenes.scene_dict(TESSELLATION_SCENE, {"n": str(n), "shading": shading, "width": str(width),
+                                                   "height": str(width), "spp": str(spp)})
+        d["surface"] = meshes.uv_sphere(int(n) + 1, bsdf=bsdf)
+        return d
+
+    scene = cache.get(("tessellated", bsdf, int(n), shading, width, spp), build)
+    return np.array(mi.render(scene, spp=spp))
+
+
+def png(linear: np.ndarray) -> bytes:
+    """sRGB 8-bit PNG bytes of a linear image (shadelab.imageio's display tone map)."""
+    from PIL import Image
+    from shadelab.imageio import to_srgb8
+    buffer = io.BytesIO()
+    Image.fromarray(to_srgb8(linear[..., :3])).save(buffer, format="PNG", compress_level=1)
+    return buffer.getvalue()
+
+
+def difference(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """|a - b| per channel, scaled so that the largest difference is white (scale returned)."""
+    d = np.abs(a[..., :3] - b[..., :3])
+    peak = float(d.max()) if d.size else 0.0
+    return (d / peak if peak > 0 else d), peak
+
+
+# --- lights tab -------------------------------------------------------------------------
+
+def intensity_profile(emitter: dict, alpha_deg: np.ndarray) -> np.ndarray:
+    """Radiant intensity I(alpha) of a point-like emitter aimed along +z, in its own units,
+    measured through the plugin: ``sample_direction`` from points at distance 1 (I / r^2 = I)."""
+    import drjit as dr
+    import mitsuba as mi
+
+    from .models import load
+    light = load(emitter)
+    a = np.radians(alpha_deg)
+    it = dr.zeros(mi.Interaction3f, len(a))
+    it.p = mi.Point3f(np.sin(a), np.zeros_like(a), np.cos(a))
+    _, value = light.sample_direction(it, mi.Point2f(0.5, 0.5))
+    return np.array(mi.Color3f(value), dtype=np.float64)[0]
+
+
+def spot_profiles(exponent: float, cutoff_deg: float, beam_width_deg: float | None, n: int = 361):
+    """I / I_0 against the angle from the axis for shadelab's cosspot and Mitsuba's spot."""
+    if not 0 < cutoff_deg <= 90:
+        raise ShadelabError(f"cutoff {cutoff_deg:g} is outside (0, 90] degrees")
+    if not 0 <= exponent <= 10000:
+        raise ShadelabError(f"exponent {exponent:g} is outside [0, 10000]")
+    beam = 0.75 * cutoff_deg if beam_width_deg is None else beam_width_deg
+    if not 0 < beam <= cutoff_deg:
+        raise ShadelabError(f"beam width {beam:g} must be in (0, cutoff = {cutoff_deg:g}]")
+    alpha = np.linspace(0.0, 90.0, n)
+    cos = intensity_profile({"type": "cosspot", "exponent": float(exponent),
+                             "cutoff_angle": float(cutoff_deg), "intensity": {"type": "rgb", "value": 1.0}}, alpha)
+    spot = intensity_profile({"type": "spot", "cutoff_angle": float(cutoff_deg), "beam_width": float(beam),
+                              "intensity": {"type": "rgb", "value": 1.0}}, alpha)
+    return alpha, cos, spot, beam
+
+
+def ies_files() -> list[str]:
+    folder = os.path.join(SCENES_DIR, "ies")
+    return sorted(f for f in os.listdir(folder) if f.lower().endswith(".ies"))
+
+
+def ies_polar(text: str, where: str) -> dict:
+    """The candela table of an LM-63 text (parsed by plugins/emitters/ies.py) for a polar plot."""
+    from shadelab.plugins.emitters import ies
+    photometry = ies.parse(text, where=where)
+    return {"name": where, "vertical_deg": photometry.vertical.tolist(),
+            "horizontal_deg": photometry.horizontal.tolist(),
+            "candela": photometry.candela.tolist(), "symmetry": photometry.symmetry,
+            "lumens": photometry.lumens}
