@@ -67,9 +67,16 @@ class Explorer:
             raise
 
     def _start(self, variant, sources):
+        import mitsuba as mi
         import shadelab
+        from shadelab import plugins
         from . import models, render
-        chosen = shadelab.set_variant(variant)
+        # A process that already chose a variant and registered the plugins (a notebook, the
+        # tests) keeps them: setting it again would re-import every plugin module.
+        if variant is None and mi.variant() and plugins.registered("bsdfs"):
+            chosen = mi.variant()
+        else:
+            chosen = shadelab.set_variant(variant)
         self.bsdfs = models.BSDFCache()
         self.scenes = render.SceneCache()
         for material in models.analytic_materials():
