@@ -61,7 +61,7 @@ def off_default(control, t):
     default = control["default"]
     base = max(default) if isinstance(default, list) else default
     value = min(max(base + t * 0.5 * min(high - low, abs(base) + 1.0), low), high)
-    if control["kind"] == "colour":
+    if control["kind"] == "texture" and t > 0.5:       # a tinted texture: one value per channel
         return [value, value * 0.7, value * 0.4]
     return value
 
@@ -79,11 +79,17 @@ def test_models_lists_every_shadelab_bsdf_principled_and_sources(catalogue):
 def test_controls_are_the_plugins_own_declarations(catalogue, model):
     from shadelab.plugins.params import declarations
     declared = {p.name: p for p in models.expand(declarations(model))}
+    start = {k.format(i=0): v for k, v in models.STARTING_VALUES.get(model, {}).items()}
+    shown = {p["name"] for p in catalogue[model]["params"]}
     for p in catalogue[model]["params"]:
         d = declared[p["name"]]
-        assert p["default"] == d.default or p["default"] == [d.default] * 3
-        assert p["min"] == (None if d.low is None or not math.isfinite(d.low) else d.low)
-        assert p["max"] == (None if d.high is None or not math.isfinite(d.high) else d.high)
+        assert p["default"] == (d.default if d.default is not None else start[p["name"]])
+        assert p["min"] == (None if d.low is None else d.low)
+        assert p["max"] == (None if d.high is None else d.high)
+        assert p["doc"] == d.doc
+    # Every declared parameter with a default (or a starting value) has a control.
+    assert {n for n, d in declared.items() if (d.default is not None or n in start)
+            and (d.choices or d.kind in ("float", "int", "colour", "texture", "spectrum"))} == shown
 
 
 def test_fitted_material_starts_from_the_fitted_values(catalogue):

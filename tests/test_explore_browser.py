@@ -82,6 +82,11 @@ class Page:
             self.wait_version(testid, 0)
         self.page.wait_for_selector("[data-testid=sphere-image][data-spp='64']")
 
+    def wait_idle(self):
+        """Until every view has drawn the newest state (the page's own bookkeeping)."""
+        self.page.wait_for_timeout(50)
+        self.page.wait_for_function("window.shadelabExplore.idle()")
+
     def set_param(self, name, value):
         """Set a parameter's <input> and fire its change event, as a user releasing a slider."""
         self.page.eval_on_selector(f"[data-testid=param-{name}]",
@@ -112,20 +117,19 @@ def test_page_loads_with_no_console_errors_and_no_failed_requests(page):
     hosts = page.page.evaluate("[...document.querySelectorAll('script[src], link[href]')]"
                                ".map(e => new URL(e.src || e.href).host)")
     assert set(hosts) == {page.page.evaluate("location.host")}
-    # The README's screenshot: disney with the fitted Lafortune overlaid.
-    page.page.select_option("[data-testid=model-select]", "disney")
-    v = page.version("albedo-plot")
-    page.page.select_option("[data-testid=compare-select]", "fitted: rgl_golden_yellow_lafortune2")
-    page.wait_version("albedo-plot", v)
-    page.page.wait_for_selector("[data-testid=sphere-image][data-spp='64']")
+    # The README's screenshot: the fitted Lafortune with disney overlaid.
+    page.page.select_option("[data-testid=model-select]", "fitted: rgl_golden_yellow_lafortune2")
+    page.page.select_option("[data-testid=compare-select]", "disney")
+    page.wait_idle()
     page.page.screenshot(path=SCREENSHOT)
     assert page.problems == []
     page.page.select_option("[data-testid=compare-select]", "")
+    page.wait_idle()
 
 
 def test_changing_a_parameter_redraws_the_plot_and_the_sphere(page):
     page.page.select_option("[data-testid=model-select]", "phong")
-    page.wait_drawn()
+    page.wait_idle()
     plot, sphere = page.version("slice-plot"), page.version("sphere-image")
     before = page.slice_y()
     old_src = page.page.get_attribute("[data-testid=sphere-image]", "src")
@@ -141,7 +145,7 @@ def test_changing_a_parameter_redraws_the_plot_and_the_sphere(page):
 
 def test_exported_xml_loads_in_mitsuba_with_the_values_set(page):
     page.page.select_option("[data-testid=model-select]", "disney")
-    page.wait_drawn()
+    page.wait_idle()
     page.set_param("roughness", 0.25)
     page.set_param("metallic", 0.75)
     page.page.click("[data-testid=export-xml]")

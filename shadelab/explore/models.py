@@ -26,11 +26,13 @@ import numpy as np
 from shadelab.errors import ShadelabError
 from shadelab.plugins.params import Param, declarations
 
-# Mitsuba 3.9.1's principled BSDF, as its documentation states it (all textures in [0, 1];
-# ``eta`` is optional and replaces ``specular``, so it is not offered as a control).
+# Mitsuba 3.9.1's principled BSDF, as its documentation states it: every parameter in [0, 1],
+# a texture except ``specular`` (a float); ``eta`` is optional and replaces ``specular``, so
+# it gets no control.
 PRINCIPLED = tuple(
-    [Param("base_color", "colour", 0.0, 1.0, 0.5, True, "base colour (albedo or metal f0)", ())] +
-    [Param(name, "float", 0.0, 1.0, default, True, doc, ()) for name, default, doc in (
+    Param(name, "float" if name == "specular" else "texture", 0.0, 1.0, default, True, doc, ())
+    for name, default, doc in (
+        ("base_color", 0.5, "base colour (albedo or metal f0)"),
         ("roughness", 0.5, "microfacet roughness (alpha = roughness^2)"),
         ("metallic", 0.0, "metallic / dielectric blend"),
         ("specular", 0.5, "dielectric f0 = 0.08 specular"),
@@ -41,20 +43,35 @@ PRINCIPLED = tuple(
         ("clearcoat", 0.0, "weight of the clear-coat lobe"),
         ("clearcoat_gloss", 0.0, "gloss of the clear-coat lobe"),
         ("spec_trans", 0.0, "specular transmission weight"),
-        ("flatness", 0.0, "blend toward the flat (subsurface) diffuse"))])
+        ("flatness", 0.0, "blend toward the flat (subsurface) diffuse")))
 
 # Templated declarations ("lobe{i}_ks") are offered for this many repetitions; the API takes
-# any index the plugin accepts.
+# the indices a fit uses too.
 REPEATS = 1
 
-COLOUR_KINDS = ("colour", "color", "rgb", "spectrum", "texture")
+# Where a declaration has no default because the value is required once a lobe exists
+# (lafortune's lobeI_cx/cy/cz/exponent), the explorer needs somewhere to start: the Phong
+# lobe diag(-1, -1, 1) of the plugin's docstring. Values only; ranges are the declarations'.
+STARTING_VALUES = {"lafortune": {"lobe{i}_cx": -1.0, "lobe{i}_cy": -1.0, "lobe{i}_cz": 1.0,
+                                 "lobe{i}_exponent": 20.0}}
+
+# Declared kinds -> controls. "texture" is Mitsuba's float-or-colour texture: a level and a
+# tint (sent as a float while the tint is white). "colour" in a declaration is a float or
+# one per channel (lafortune's C and exponent); "spectrum" an emitted colour.
+NUMBER_KINDS = ("float", "int", "colour")
+TEXTURE_KINDS = ("texture", "spectrum")
 MAX_SLICE = 4096
 MAX_LOBE = 256
 
 
 def plugin_declarations(plugin: str) -> tuple:
     """The Param tuple of a shadelab plugin, or of Mitsuba's principled."""
-    return PRINCIPLED if plugin == "principled" else tuple(declarations(plugin))
+    if plugin == "principled":
+        return PRINCIPLED
+    import dataclasses
+    start = STARTING_VALUES.get(plugin, {})
+    return tuple(dataclasses.replace(p, default=start[p.name]) if p.default is None and p.name in start
+                 else p for p in declarations(plugin))
 
 
 def expand(params) -> list:
@@ -73,16 +90,18 @@ def _renamed(p, name):
     return dataclasses.replace(p, name=name)
 
 
-def control_kind(p) -> str | None:
-    """float, colour or choice; None for what has no control (free strings, optional params)."""
+def control_kind(p, value=None) -> str | None:
+    """number, triple (a number per channel), texture or choice; None for what has no control
+    (free strings, matrices, and optional parameters, which have no default)."""
+    value = p.default if value is None else value
     if p.choices:
         return "choice"
-    if p.default is None:
+    if value is None:
         return None
-    if p.kind in COLOUR_KINDS:
-        return "colour"
-    if p.kind in ("float", "int", "integer"):
-        return "float"
+    if p.kind in TEXTURE_KINDS:
+        return "texture"
+    if p.kind in NUMBER_KINDS:
+        return "triple" if isinstance(value, (list, tuple)) else "number"
     return None
 
 
@@ -92,15 +111,14 @@ def _finite(x):
 
 def control(p, default=None) -> dict:
     """The JSON of one control: {name, kind, min, max, default, choices, doc}."""
-    kind = control_kind(p)
     value = p.default if default is None else default
     if isinstance(value, dict):
         value = list(value["value"])
-    if kind == "float" and isinstance(value, (list, tuple)):
-        kind = "triple"     # a per-channel float (a fit's RGB exponent): one scale of its ratios
-    return {"name": p.name, "kind": kind, "min": _finite(p.low) if kind != "choice" else None,
-            "max": _finite(p.high) if kind != "choice" else None, "default": value,
-            "choices": list(p.choices), "doc": p.doc}
+    kind = control_kind(p, value)
+    number = kind != "choice"
+    return {"name": p.name, "kind": kind, "min": _finite(p.low) if number else None,
+            "max": _finite(p.high) if number else None, "low_open": bool(getattr(p, "low_open", False)),
+            "default": value, "choices": list(p.choices), "doc": p.doc}
 
 
 # --- materials ------------------------------------------------------------------------
@@ -124,7 +142,7 @@ class Material:
 
     @property
     def controls(self):
-        return [p for p in self.params if control_kind(p) is not None]
+        return [p for p in self.params if control_kind(p, self.defaults.get(p.name)) is not None]
 
     def describe(self) -> dict:
         return {"name": self.name, "plugin": self.plugin,
@@ -142,7 +160,10 @@ def analytic_materials() -> list[Material]:
     from shadelab import plugins
     out = []
     for name in plugins.registered("bsdfs") + ["principled"]:
-        params = expand(plugin_declarations(name))
+        try:
+            params = expand(plugin_declarations(name))
+        except KeyError:        # a plugin without declarations: listed, at its own defaults
+            params = []
         out.append(Material(name, name, tuple(params), {p.name: p.default for p in params}))
     return out
 
@@ -194,6 +215,8 @@ def _load_source(path, display):
         # A fit with more lobes than REPEATS shows them too: its names are the templates'.
         extra = [_renamed(_template(fit.model, n), n) for n in fit.params if n not in known
                  and _template(fit.model, n) is not None]
+        for p in extra:
+            defaults.setdefault(p.name, fit.params[p.name])
         return Material(f"fitted: {stem}", fit.model, tuple(params + extra), defaults, source=path)
     raise ShadelabError(f"{path}: unknown source type '{ext}'; give a .bsdf (RGL), .binary "
                         "(MERL), .json (shadelab fit) or .xml (one <bsdf>)")
@@ -201,11 +224,7 @@ def _load_source(path, display):
 
 def _template(plugin, name):
     """The templated declaration ("lobe{i}_ks") that a concrete name ("lobe3_ks") instantiates."""
-    import re
-    for p in plugin_declarations(plugin):
-        if "{i}" in p.name and re.fullmatch(re.escape(p.name).replace(r"\{i\}", r"\d+"), name):
-            return p
-    return None
+    return next((p for p in plugin_declarations(plugin) if "{i}" in p.name and p.matches(name)), None)
 
 
 # --- request values -------------------------------------------------------------------
@@ -233,21 +252,18 @@ def _checked(p, value):
         if value not in p.choices:
             raise ShadelabError(f"{p.name} = {value!r}: choose one of {', '.join(map(str, p.choices))}")
         return value
-    numbers = value if isinstance(value, (list, tuple)) else [value]
-    if len(numbers) not in (1, 3):
-        raise ShadelabError(f"{p.name}: expected a number or [r, g, b]")
+    numbers = list(value) if isinstance(value, (list, tuple)) else [value]
+    per_channel = p.kind != "float" and p.kind != "int"
+    if len(numbers) not in ((1, 3) if per_channel else (1,)):
+        raise ShadelabError(f"{p.name}: expected {'a number or [r, g, b]' if per_channel else 'a number'}")
     try:
         numbers = [float(v) for v in numbers]
     except (TypeError, ValueError):
         raise ShadelabError(f"{p.name} = {value!r} is not a number") from None
-    low = -math.inf if p.low is None else float(p.low)
-    high = math.inf if p.high is None else float(p.high)
     for v in numbers:
-        if not math.isfinite(v) or v < low or v > high:
-            raise ShadelabError(f"{p.name} = {v:g} is outside its range [{low:g}, {high:g}]")
-    if kind == "colour":
-        return numbers * 3 if len(numbers) == 1 else numbers
-    return numbers[0] if len(numbers) == 1 else numbers    # a float per channel
+        if not p.allows(v):
+            raise ShadelabError(f"{p.name} = {v:g} is outside its range {p.range_text()}")
+    return numbers[0] if len(numbers) == 1 else numbers     # a float, or one per channel
 
 
 def plugin_dict(material: Material, values: dict) -> dict:
@@ -272,10 +288,9 @@ def to_xml(material: Material, values: dict) -> str:
     lines = [f'<bsdf type="{material.plugin}">']
     for p in material.controls:
         v = values[p.name]
-        kind = control_kind(p)
         if isinstance(v, list):
             lines.append(f'    <rgb name="{p.name}" value="{", ".join(f"{c:.9g}" for c in v)}"/>')
-        elif kind == "choice":
+        elif isinstance(v, str):
             lines.append(f'    <string name="{p.name}" value="{_xml_attr(str(v))}"/>')
         else:
             lines.append(f'    <float name="{p.name}" value="{v:.9g}"/>')
@@ -312,12 +327,14 @@ class BSDFCache:
         if entry is not None:
             bsdf, old = entry
             changed = {k: v for k, v in values.items() if v != old.get(k)}
+            # A float that becomes one value per channel (or back) changes the texture's type.
+            reshaped = any(isinstance(v, list) != isinstance(old.get(k), list) for k, v in changed.items())
             if not changed:
                 self._items.move_to_end(material.name)
                 return bsdf
             params = mi.traverse(bsdf)
             keys = {k: _traverse_key(params, k) for k in changed}
-            if all(keys.values()):
+            if all(keys.values()) and not reshaped:
                 try:
                     for name, value in changed.items():
                         params[keys[name]] = opaque_like(params[keys[name]], value)

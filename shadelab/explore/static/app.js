@@ -59,7 +59,7 @@ async function showImage(img, response, spp) {
   stamp(img);
 }
 
-// --- colours: a colour control is a level (the range input) times a chroma (the picker) ----
+// --- colours: a texture control is a level (its input) times a tint (the colour picker) ------
 const toLinear = (c) => (c <= 0.04045 ? c / 12.92 : Math.pow((c + 0.055) / 1.055, 2.4));
 const toSrgb = (c) => (c <= 0.0031308 ? 12.92 * c : 1.055 * Math.pow(c, 1 / 2.4) - 0.055);
 function hexToLinear(hex) {
@@ -115,24 +115,33 @@ function buildControls(model) {
       div.append(input);
     } else {
       const output = document.createElement("output");
-      if (p.kind === "colour") {
-        const rgb = Array.isArray(p.default) ? p.default : [p.default, p.default, p.default];
-        const level = Math.max(...rgb);
+      const values = Array.isArray(p.default) ? p.default : [p.default, p.default, p.default];
+      if (p.kind === "texture") {
+        // A texture: a level (the input) and a tint; white sends the level as a float.
+        const level = Math.max(...values);
         input = numberInput(p, level);
         const picker = document.createElement("input");
         picker.type = "color";
-        picker.dataset.testid = `param-${p.name}-colour`;
-        picker.value = level > 0 ? linearToHex(rgb.map((c) => c / level)) : "#ffffff";
-        picker.className = "chroma";
+        picker.dataset.testid = `param-${p.name}-tint`;
+        picker.title = "tint (white: a float)";
+        picker.value = level > 0 && Array.isArray(p.default) ? linearToHex(values.map((c) => c / level)) : "#ffffff";
+        picker.className = "tint";
         picker.addEventListener("input", changed);
         const wrap = document.createElement("span");
         wrap.append(input, picker);
         div.append(wrap, output);
+      } else if (p.kind === "triple") {
+        // One number per channel (a fit's): the input scales the fitted ratios.
+        const mean = values.reduce((a, b) => a + b, 0) / 3;
+        input = numberInput(p, Number(mean.toPrecision(6)));
+        input.dataset.ratios = JSON.stringify(values.map((v) => (mean !== 0 ? v / mean : 1)));
+        div.append(input, output);
       } else {
         input = numberInput(p, p.default);
         div.append(input, output);
       }
-      const show = () => { output.textContent = fmt(Number(input.value)); };
+      // A slider shows its value; a number field is its own display.
+      const show = () => { output.textContent = input.type === "range" ? fmt(Number(input.value)) : ""; };
       input.addEventListener("input", show);
       show();
     }
@@ -158,9 +167,11 @@ function currentParams() {
     const kind = input.dataset.kind;
     if (kind === "choice") { params[input.name] = input.value; continue; }
     const value = Number(input.value);
-    if (kind === "colour") {
-      const chroma = hexToLinear(input.parentElement.querySelector(".chroma").value);
-      params[input.name] = chroma.map((c) => c * value);
+    if (kind === "texture") {
+      const tint = input.parentElement.querySelector(".tint").value.toLowerCase();
+      params[input.name] = tint === "#ffffff" ? value : hexToLinear(tint).map((c) => c * value);
+    } else if (kind === "triple") {
+      params[input.name] = JSON.parse(input.dataset.ratios).map((r) => r * value);
     } else {
       params[input.name] = value;
     }
@@ -205,7 +216,7 @@ const lobe = new View(async () => {
   const r = await json("/api/lobe", { ...current(), theta_i_deg: thetaI(), n_theta: 24, n_phi: 48 });
   await Plotly.react($("lobe"), [{ type: "surface", x: r.x, y: r.y, z: r.z, surfacecolor: r.r,
     colorscale: "Viridis", showscale: false }],
-  layout({ scene: { aspectmode: "data", camera: { eye: { x: 0.2, y: -1.8, z: 0.8 } } } }), plotConfig);
+  layout({ scene: { aspectmode: "data", camera: { eye: { x: 1.2, y: -2.2, z: 1.0 } } } }), plotConfig);
   stamp($("lobe"));
 });
 
@@ -300,6 +311,10 @@ const shading = new View(async (view) => {
     await showImage($(`shade-${s}`), await api("/api/shading", body), 4);
   }
 });
+
+// For scripts and tests: whether every view has drawn the newest state.
+const allViews = [slice, lobe, sphere, albedo, compare, spot, ies, shading];
+window.shadelabExplore = { idle: () => allViews.every((v) => !v.busy && !v.dirty) };
 
 const tabViews = { material: [slice, lobe, sphere, albedo], compare: [compare], lights: [spot, ies], shading: [shading] };
 function refresh(views) { (views || tabViews[state.tab]).forEach((v) => v.request()); }
