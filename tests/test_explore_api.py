@@ -354,3 +354,37 @@ def test_uploaded_ies_file_is_parsed(client):
     with open(os.path.join(REPO, "scenes", "ies", "batwing_quadrant.ies"), "rb") as f:
         r = client.post("/api/lights/ies?filename=mine.ies", content=f.read())
     assert r.status_code == 200 and r.json()["symmetry"] == "quadrant"
+
+
+# --- the command -------------------------------------------------------------------------
+
+def test_loopback_hosts():
+    from shadelab.commands.explore import is_loopback
+    assert all(map(is_loopback, ("127.0.0.1", "127.0.0.2", "::1", "localhost")))
+    assert not any(map(is_loopback, ("0.0.0.0", "::", "192.168.1.5", "example.org")))
+
+
+def test_command_with_a_missing_source_is_one_line_and_status_2(capsys):
+    from shadelab import cli
+    assert cli.main(["explore", "--no-browser", "--port", "0", "no_such_table.binary"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "no_such_table.binary" in err
+
+
+def test_command_warns_off_loopback_and_reports_a_busy_port(capsys, monkeypatch):
+    import socket
+    from shadelab import cli
+
+    def busy(*args, **kwargs):
+        raise OSError(98, "Address already in use")
+    monkeypatch.setattr(socket, "create_server", busy)
+    assert cli.main(["explore", "--no-browser", "--host", "0.0.0.0", "--port", "8765"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert "warning: listening on 0.0.0.0" in err[0]
+    assert "cannot listen on 0.0.0.0:8765 (Address already in use)" in err[-1]
+
+
+def test_command_refuses_a_port_outside_the_range(capsys):
+    from shadelab import cli
+    assert cli.main(["explore", "--no-browser", "--port", "70000"]) == 2
+    assert "--port 70000" in capsys.readouterr().err

@@ -44,13 +44,14 @@ def run(args) -> int:
     import uvicorn
     from ..explore.app import create_app
 
+    app = create_app(args.sources, variant=args.variant)    # a bad source stops it here
     try:
         sock = socket.create_server((args.host, args.port))
     except OSError as e:
+        app.state.explorer.close()
         raise ShadelabError(f"cannot listen on {args.host}:{args.port} ({e.strerror}); "
                             "choose another --port, or 0 for a free one") from None
     port = sock.getsockname()[1]
-    app = create_app(args.sources, variant=args.variant)
     shown = f"[{args.host}]" if ":" in args.host else args.host
     url = f"http://{'127.0.0.1' if args.host in ('0.0.0.0', '::') else shown}:{port}/"
     print(f"shadelab explore: serving {url} (Ctrl-C stops it)", file=sys.stderr)

@@ -233,8 +233,9 @@ const sphere = new View(async (view) => {
 
 const albedo = new View(async () => {
   const other = compared();
-  const [a, b] = await Promise.all([json("/api/albedo", current()),
-    other && model(other.model).renders ? json("/api/albedo", other) : null]);
+  const sampling = { n_theta: 31, spp: 1024 };
+  const [a, b] = await Promise.all([json("/api/albedo", { ...current(), ...sampling }),
+    other ? json("/api/albedo", { ...other, ...sampling }) : null]);
   const traces = CHANNELS.map(([c, colour], k) => ({ x: a.theta_i_deg, y: a.albedo.map((v) => v[k]),
     name: c, mode: "lines", line: { color: colour } }));
   if (b) traces.push(...CHANNELS.map(([c, colour], k) => ({ x: b.theta_i_deg, y: b.albedo.map((v) => v[k]),
@@ -316,7 +317,9 @@ const shading = new View(async (view) => {
 const allViews = [slice, lobe, sphere, albedo, compare, spot, ies, shading];
 window.shadelabExplore = { idle: () => allViews.every((v) => !v.busy && !v.dirty) };
 
-const tabViews = { material: [slice, lobe, sphere, albedo], compare: [compare], lights: [spot, ies], shading: [shading] };
+// Requests queue on the server's one Mitsuba thread in this order: the slice and the fast
+// sphere first, the refined sphere after the lobe and the albedo.
+const tabViews = { material: [slice, sphere, lobe, albedo], compare: [compare], lights: [spot, ies], shading: [shading] };
 function refresh(views) { (views || tabViews[state.tab]).forEach((v) => v.request()); }
 function changed() { refresh(); }
 
