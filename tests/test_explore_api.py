@@ -265,6 +265,12 @@ def test_body_over_one_megabyte_is_refused(client):
     assert r.status_code == 413 and "limit" in r.json()["error"]
 
 
+def test_json_body_without_a_length_is_refused(client):
+    chunks = iter([b'{"model": "phong"', b"}"])       # sent chunked: no Content-Length
+    r = client.post("/api/slice", content=chunks, headers={"content-type": "application/json"})
+    assert r.status_code == 411 and "Content-Length" in r.json()["error"]
+
+
 def test_upload_over_fifty_megabytes_is_refused(client):
     r = client.post("/api/sources?filename=big.binary", content=b"\0" * ((50 << 20) + 1))
     assert r.status_code == 413
@@ -388,3 +394,30 @@ def test_command_refuses_a_port_outside_the_range(capsys):
     from shadelab import cli
     assert cli.main(["explore", "--no-browser", "--port", "70000"]) == 2
     assert "--port 70000" in capsys.readouterr().err
+
+
+def test_worker_runs_urgent_calls_first_and_one_at_a_time():
+    import threading
+    from shadelab.explore.worker import BACKGROUND, NORMAL, URGENT, Worker
+    worker, gate, order, running = Worker("test"), threading.Event(), [], []
+
+    def job(name):
+        running.append(name)
+        assert len(running) == 1            # never two calls at once
+        order.append(name)
+        running.remove(name)
+        return name
+
+    blocker = worker.submit(gate.wait)
+    futures = [worker.submit(job, n, priority=p) for n, p in
+               (("albedo", BACKGROUND), ("lobe", NORMAL), ("slice", URGENT), ("sphere", URGENT))]
+    gate.set()
+    assert blocker.result(timeout=10) and [f.result(timeout=10) for f in futures]
+    assert order == ["slice", "sphere", "lobe", "albedo"]
+    failing = worker.submit(lambda: 1 / 0)
+    with pytest.raises(ZeroDivisionError):
+        failing.result(timeout=10)
+    assert worker.submit(job, "after").result(timeout=10) == "after"    # the thread lives on
+    worker.shutdown()
+    with pytest.raises(RuntimeError):
+        worker.submit(job, "late").result(timeout=10)

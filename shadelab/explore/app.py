@@ -16,8 +16,9 @@ Bad requests get a 4xx status and ``{"error": "one line"}``. Bodies are limited 
 (uploads to 50 MB) before they are read; uploads are parsed by the project's readers only.
 
 Mitsuba and Dr.Jit are not safe for building scenes from several threads at once, so every
-call into them runs on one worker thread (a single-thread executor): requests from any
-number of clients queue there, one at a time, while the event loop keeps serving.
+call into them runs on one worker thread (worker.py): requests from any number of clients
+queue there, one at a time, the slice and the fast sphere first, while the event loop keeps
+serving.
 """
 from __future__ import annotations
 
@@ -26,11 +27,12 @@ import os
 import re
 import shutil
 import tempfile
-from concurrent.futures import ThreadPoolExecutor
 from contextlib import asynccontextmanager
 from typing import Any, Literal
 
 from shadelab.errors import ShadelabError
+
+from .worker import BACKGROUND, NORMAL, URGENT, Worker
 
 STATIC = os.path.join(os.path.dirname(os.path.abspath(__file__)), "static")
 BODY_LIMIT = 1 << 20          # 1 MB for JSON requests
@@ -57,7 +59,7 @@ class Explorer:
     """The app's state: materials by name, the caches, and the single Mitsuba worker thread."""
 
     def __init__(self, sources=(), variant: str | None = None):
-        self.worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="mitsuba")
+        self.worker = Worker()
         self.upload_dir = tempfile.mkdtemp(prefix="shadelab-explore-")
         self.materials: dict = {}
         try:
@@ -77,15 +79,21 @@ class Explorer:
             chosen = mi.variant()
         else:
             chosen = shadelab.set_variant(variant)
+        import drjit as dr
+        if not dr.is_jit_v(mi.Float) or "rgb" not in chosen:
+            # Slices and lobes evaluate thousands of directions per call, in RGB.
+            raise ShadelabError(f"the explorer needs a JIT RGB variant (llvm_ad_rgb), not {chosen}: "
+                                "install a libLLVM >= 16 (as root: `apt-get install -y libllvm19`)")
         self.bsdfs = models.BSDFCache()
         self.scenes = render.SceneCache()
         for material in models.analytic_materials():
             self.materials[material.name] = material
         for path in sources:
-            self._add(models.load_source(path))
+            self.add(models.load_source(path))
         return chosen
 
-    def _add(self, material):
+    def add(self, material):
+        """Add a material under its name, numbered when the name is taken."""
         name, k = material.name, 2
         while name in self.materials:
             name, k = f"{material.name} ({k})", k + 1
@@ -93,8 +101,9 @@ class Explorer:
         self.materials[name] = material
         return material
 
-    async def run(self, fn, *args):
-        return await asyncio.get_running_loop().run_in_executor(self.worker, fn, *args)
+    async def run(self, fn, *args, priority: int = NORMAL):
+        """``fn(*args)`` on the Mitsuba thread, awaited without blocking the event loop."""
+        return await asyncio.wrap_future(self.worker.submit(fn, *args, priority=priority))
 
     def material(self, name):
         if name not in self.materials:
@@ -118,7 +127,7 @@ class Explorer:
         return bsdf
 
     def close(self):
-        self.worker.shutdown(wait=True, cancel_futures=True)
+        self.worker.shutdown()
         shutil.rmtree(self.upload_dir, ignore_errors=True)
 
 
@@ -217,6 +226,9 @@ def create_app(sources=(), variant: str | None = None):
         length = request.headers.get("content-length")
         if length is not None and (not length.isdigit() or int(length) > limit):
             return error(413, f"request body of {length} bytes exceeds the limit of {limit} bytes")
+        if length is None and request.method == "POST" and limit == BODY_LIMIT:
+            # JSON bodies are parsed whole: without a length the limit could not hold.
+            return error(411, "a JSON request needs a Content-Length header")
         return await call_next(request)
 
     async def read_limited(request: Request, limit: int) -> bytes:
@@ -261,7 +273,7 @@ def create_app(sources=(), variant: str | None = None):
             theta_o, f = models.incidence_slice(models.brdf_function(bsdf), req.theta_i_deg, req.n)
             return {"model": req.model, "theta_i_deg": req.theta_i_deg, "theta_o_deg": theta_o.tolist(),
                     "f": np.nan_to_num(f).tolist()}
-        return await explorer.run(work)
+        return await explorer.run(work, priority=URGENT)
 
     @app.post("/api/lobe")
     async def lobe(req: Lobe):
@@ -278,14 +290,16 @@ def create_app(sources=(), variant: str | None = None):
             _, bsdf, _ = explorer.bsdf(req.model, req.params)
             theta_i, rho = models.directional_albedo(bsdf, req.n_theta, req.spp)
             return {"theta_i_deg": theta_i.tolist(), "albedo": rho.tolist()}
-        return await explorer.run(work)
+        return await explorer.run(work, priority=BACKGROUND)
 
     @app.post("/api/sphere")
     async def sphere(req: Sphere):
         def work():
             bsdf = explorer.renderable(req.model, req.params)
             return render.sphere_image(explorer.scenes, bsdf, req.light, req.width, req.spp, req.seed)
-        return png_response(await explorer.run(work))
+        # The fast first image is what a user waits for; a refined one may wait its turn.
+        fast = req.spp <= render.FAST_SPP
+        return png_response(await explorer.run(work, priority=URGENT if fast else BACKGROUND))
 
     @app.post("/api/difference")
     async def difference(req: Difference):
@@ -333,7 +347,7 @@ def create_app(sources=(), variant: str | None = None):
             except ShadelabError as e:
                 # The reader names the temporary path; the user knows the file by its name.
                 raise ShadelabError(str(e).replace(path, stem + ext)) from None
-            return explorer._add(material).describe()
+            return explorer.add(material).describe()
         return await explorer.run(work)
 
     @app.get("/api/lights/spot")

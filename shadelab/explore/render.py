@@ -22,6 +22,7 @@ LIGHTS = ("point", "directional", "studio")
 SHADINGS = ("flat", "gouraud", "pixel")
 MAX_WIDTH = 1024
 MAX_SPP = 1024
+FAST_SPP = 8          # a sphere at most this many spp is a first, fast image: served first
 
 # Camera on -y looking at the unit sphere, up +z (the probe's up); the key light up, right and
 # in front. Not on the sphere's pole axis: there dp/du is orthogonal to every view direction,
