@@ -7,6 +7,7 @@ import io
 import json
 import math
 import os
+import re
 
 import drjit as dr
 import mitsuba as mi
@@ -421,3 +422,26 @@ def test_worker_runs_urgent_calls_first_and_one_at_a_time():
     worker.shutdown()
     with pytest.raises(RuntimeError):
         worker.submit(job, "late").result(timeout=10)
+
+
+def test_command_opens_the_browser_unless_told_not_to(monkeypatch, capsys):
+    import threading
+    import webbrowser
+    import uvicorn
+    from shadelab import cli
+    opened, served = [], threading.Event()
+
+    def fake_open(url):
+        opened.append(url)
+        served.set()
+
+    def fake_run(self, sockets=None):      # stands for serving until Ctrl-C
+        served.wait(timeout=10)
+    monkeypatch.setattr(webbrowser, "open", fake_open)
+    monkeypatch.setattr(uvicorn.Server, "run", fake_run)
+    assert cli.main(["explore", "--port", "0"]) == 0
+    assert len(opened) == 1 and re.match(r"http://127\.0\.0\.1:\d+/$", opened[0])
+    assert "stopped" in capsys.readouterr().err
+    served.set()                            # the next "server" returns at once
+    assert cli.main(["explore", "--port", "0", "--no-browser"]) == 0
+    assert len(opened) == 1
