@@ -254,25 +254,25 @@ def check_values(plugin: str, param: Param, name: str, values, what: str = "",
     ``what`` describes where the values come from ("a bitmap texture's texel"); the error
     shows the first offending value (the extreme one for a range error).
     """
-    values = np.asarray(values, dtype=np.float64).ravel()
+    values = np.asarray(values)
+    values = (values if values.dtype.kind == "f" else values.astype(np.float64)).ravel()
     if values.size == 0:
         return
     suffix = f" ({what})" if what else ""
-    nan = np.isnan(values)
-    if nan.any():
-        raise refuse(plugin, param, name, "nan" + suffix, "is not a number")
-    inf = np.isinf(values)
-    if inf.any():
-        raise refuse(plugin, param, name, _fmt(values[inf][0]) + suffix, "is not finite")
+    if not np.isfinite(values).all():
+        nan = np.isnan(values)
+        if nan.any():
+            raise refuse(plugin, param, name, "nan", "is not a number" + suffix)
+        raise refuse(plugin, param, name, _fmt(values[np.isinf(values)][0]), "is not finite" + suffix)
     slack = tolerance * max(1.0, abs(param.high or 0.0), abs(param.low or 0.0))
     lo, hi = values.min(), values.max()
     problem = (f"is outside {param.range_text()}" if None not in (param.low, param.high) else
                "is negative" if param.low == 0 and not param.low_open else
                f"is not {param.range_text()}")
     if param.low is not None and (lo <= param.low if param.low_open else lo < param.low - slack):
-        raise refuse(plugin, param, name, _fmt(lo) + suffix, problem)
+        raise refuse(plugin, param, name, _fmt(lo), problem + suffix)
     if param.high is not None and hi > param.high + slack:
-        raise refuse(plugin, param, name, _fmt(hi) + suffix, problem)
+        raise refuse(plugin, param, name, _fmt(hi), problem + suffix)
 
 
 def texture_values(texture, uv) -> np.ndarray:
@@ -332,22 +332,44 @@ def _parameter_values(obj):
     found = []
     for key, value in mi.traverse(obj).items():
         try:
-            array = np.asarray(value, dtype=np.float64)
-        except (TypeError, ValueError):
+            array = np.asarray(value)
+        except (TypeError, ValueError, RuntimeError):
             continue
-        if array.dtype.kind == "f":
+        if array.dtype.kind == "f":     # 8-bit texels cannot be NaN: not copied
             found.append(array.ravel())
     return np.concatenate(found) if found else np.zeros(0)
 
 
+def _stores_values(texture) -> bool:
+    """Whether a texture's traversed data are its values: bitmaps and constants in RGB and
+    monochrome variants (spectral ones store upsampling coefficients instead)."""
+    import mitsuba as mi
+    return not mi.is_spectral and ("Bitmap" in texture.class_name()
+                                   or not texture.is_spatially_varying())
+
+
 def check_texture(plugin: str, param: Param, name: str, texture) -> None:
-    """Refuse a texture whose parameters are not finite or whose values leave the range."""
+    """Refuse a texture whose parameters are not finite or whose values leave the range.
+
+    Bitmaps and constants are checked on their data (every texel, no kernel); 8-bit texels
+    decode into [0, 1] and need no range check where [0, 1] is allowed. Other textures
+    (checkerboard, ...) and spectral variants are evaluated (texture_samples).
+    """
+    import mitsuba as mi
     kind = texture.class_name()
     label = "a bitmap texture's texel" if "Bitmap" in kind else f"a {kind} texture's value"
     # The raw data first: a NaN texel of a bitmap nested in a checkerboard is found here
     # even where the evaluation grid does not fall on it.
     raw = _parameter_values(texture)
     check_values(plugin, dataclasses.replace(param, low=None, high=None), name, raw, label)
+    stored, key = mi.traverse(texture), "data" if "Bitmap" in kind else "value"
+    if _stores_values(texture) and key in stored.keys():
+        data = np.asarray(stored[key])
+        if data.dtype.kind == "f":
+            check_values(plugin, param, name, data, label, TEXTURE_TOLERANCE)
+            return
+        if param.allows(0.0) and param.allows(1.0):
+            return
     check_values(plugin, param, name, texture_samples(texture), label, TEXTURE_TOLERANCE)
 
 
@@ -390,7 +412,7 @@ class Reader:
         elif kind == T.Color:
             check_values(self.plugin, param, name, [float(v) for v in value])
         elif kind == T.Spectrum:
-            what = "a uniform spectrum" if value.is_uniform else "a spectrum's value"
+            what = "a uniform spectrum" if value.is_uniform() else "a spectrum's value"
             check_values(self.plugin, param, name, list(value.values), what)
         elif kind == T.Vector:
             check_values(self.plugin, param, name, [float(v) for v in value])
@@ -413,7 +435,11 @@ class Reader:
         self.check(name)
         if name not in self.props:
             return None if default is None else self.props.get_emissive_texture(name, default)
-        return self.props.get_emissive_texture(name)
+        texture = self.props.get_emissive_texture(name)
+        if texture.is_spatially_varying():
+            raise ShadelabError(f"{self.plugin}: '{name}' must be a spectrum or RGB value, not a "
+                                f"bitmap or other texture that varies over the surface")
+        return texture
 
     def value(self, name: str, default=None, **override):
         """A float, int, bool or string property (its declared default when absent)."""
@@ -438,14 +464,6 @@ class Reader:
             return bool(value)
         self.check(name, **override)
         return float(value) if param.kind == "float" else int(value)
-
-    def point(self, name: str):
-        """A point or vector property (checked finite), or None when absent."""
-        self.check(name)
-        return self.props.get(name) if name in self.props else None
-
-
-_XML_TAG = {"float": "float", "int": "integer", "bool": "boolean", "string": "string"}
 
 
 def put_all(callback, plugin: str, values: dict) -> None:
