@@ -14,8 +14,7 @@ from collections import OrderedDict
 import numpy as np
 
 from shadelab.errors import ShadelabError
-
-SCENES_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))), "scenes")
+from shadelab.scenes import SCENES_DIR
 STUDIO_PROBE = os.path.join(SCENES_DIR, "probes", "studio.exr")
 TESSELLATION_SCENE = os.path.join(SCENES_DIR, "shading_tessellation.py")
 LIGHTS = ("point", "directional", "studio")
