@@ -103,6 +103,22 @@ def test_flags_and_components_follow_params_update():
     assert not mi.has_flag(b.flags(), F.GlossyTransmission)
 
 
+def test_a_zero_lobe_being_optimised_keeps_its_component_and_gradient():
+    """clearcoat 0 is no component, but once its gradient is enabled (an optimiser may move it
+    off 0) the lobe stays, so that its gradient is not cut to zero."""
+    b = load("disney")
+    wi, wo = dc.direction_pairs(200)
+    p = mi.traverse(b)
+    dr.enable_grad(p["clearcoat.value"])
+    p.update()
+    assert mi.has_flag(b.flags(), F.GlossyReflection) and b.component_count() == 3
+    si = dr.zeros(mi.SurfaceInteraction3f, len(wi))
+    si.wi = mi.Vector3f(wi.T)
+    value = b.eval(mi.BSDFContext(), si, mi.Vector3f(wo.T))
+    dr.backward(dr.sum(value))
+    assert dr.all(dr.isfinite(dr.grad(p["clearcoat.value"]))) and dr.grad(p["clearcoat.value"])[0] != 0
+
+
 def chi2_passes(xml, wi, domain):
     """Mitsuba's chi-square set-up of test01-04 (1M 3D samples) for disney."""
     sample_func, pdf_func = BSDFAdapter("disney", xml + '<string name="fresnel" value="dielectric"/>',

@@ -30,10 +30,14 @@ _LOBE_TYPES = {"diffuse": mi.BSDFFlags.DiffuseReflection, "specular": mi.BSDFFla
 
 def _can_be_positive(texture):
     """False only for a constant 0 (principled's get_flag: a parameter absent or the float 0);
-    any spatially varying texture may be positive somewhere."""
-    return texture.is_spatially_varying() or float(dr.max(mi.Float(texture.mean()))[0]
-                                                   if dr.is_jit_v(mi.Float)
-                                                   else texture.mean()) > 0
+    any spatially varying texture may be positive somewhere, and so may a value being
+    optimised (its gradient is enabled: dropping its lobe would zero its gradient)."""
+    if texture.is_spatially_varying():
+        return True
+    mean = texture.mean()
+    if dr.grad_enabled(mean):
+        return True
+    return float(dr.max(mi.Float(mean))[0] if dr.is_jit_v(mi.Float) else mean) > 0
 
 
 def principled_components(has_clearcoat, has_spec_trans, has_anisotropic, two_sided_specular):
@@ -122,7 +126,12 @@ class DisneyBSDF(mi.BSDF):
 
     def parameters_changed(self, keys):
         """Components and flags from the parameters' current values (as principled: a lobe
-        whose weight is the constant 0 is no component), also after ``params.update()``."""
+        whose weight is the constant 0 is no component), also after ``params.update()``.
+
+        Inside a ``dr.freeze`` recording nothing can be read back from the device, and the
+        recorded kernels fix the components anyway: they stay as they were."""
+        if dr.is_jit_v(mi.Float) and dr.flag(dr.JitFlag.FreezingScope):
+            return
         self.has_spec_trans = _can_be_positive(self.textures["spec_trans"])
         self.has_clearcoat = _can_be_positive(self.textures["clearcoat"])
         self.components = principled_components(
