@@ -9,9 +9,10 @@ Data: :class:`BRDFSamples` (npz/CSV), :func:`sample_bsdf` (any Mitsuba BSDF, RGL
 ``measured`` files included), :func:`load_merl` / :func:`write_merl` (MERL .binary).
 Models are the plugins' own math (``phong``, ``blinnphong``, ``lafortune``, ``disney``).
 """
+from .bsdfs import bsdf_function, load_bsdf, sample_bsdf
 from .merl import MERL, load_merl, write_merl
 from .optimize import FitResult, Objective, fit
-from .samples import BRDFSamples, bsdf_function, load_bsdf, sample_bsdf
+from .samples import BRDFSamples
 
 __all__ = ["BRDFSamples", "sample_bsdf", "bsdf_function", "load_bsdf", "MERL", "load_merl",
            "write_merl", "fit", "FitResult", "Objective"]

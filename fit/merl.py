@@ -11,9 +11,13 @@ from __future__ import annotations
 
 import os
 
+import mitsuba as mi
 import numpy as np
 
 from shadelab.errors import ShadelabError
+
+from .bsdfs import bsdf_function
+from .samples import BRDFSamples
 
 RES_THETA_H, RES_THETA_D, RES_PHI_D = 90, 90, 180
 SHAPE = (RES_THETA_H, RES_THETA_D, RES_PHI_D)
@@ -101,8 +105,6 @@ class MERL:
         n: keep a random subset of that many (all when None). The density follows the
         table's bins: dense near the specular peak, as the measurement was.
         """
-        from .samples import BRDFSamples
-
         wi, wo = dirs_from_half_diff(*bin_centres())
         keep = (wi[:, 2] > 1e-6) & (wo[:, 2] > 1e-6) & np.isfinite(self.values).all(axis=1)
         index = np.flatnonzero(keep)
@@ -137,12 +139,10 @@ def write_merl(path: str, fn) -> None:
     """Tabulate a BRDF into a MERL ``.binary`` file.
 
     fn: a callable ``f(wi, wo) -> (N, 3)`` BRDF values (no cosine), or anything
-    :func:`shadelab.fit.samples.load_bsdf` accepts (dict, XML snippet, path, mi.BSDF).
+    :func:`shadelab.fit.bsdfs.load_bsdf` accepts (dict, XML snippet, path, mi.BSDF).
     Bins whose directions fall below the horizon, and non-finite or negative values,
     are written as missing (-1).
     """
-    from .samples import bsdf_function
-
     f = fn if callable(fn) and not _is_bsdf(fn) else bsdf_function(fn)
     wi, wo = dirs_from_half_diff(*bin_centres())
     values = np.full((COUNT, 3), -1.0)
@@ -161,5 +161,4 @@ def write_merl(path: str, fn) -> None:
 
 
 def _is_bsdf(obj):
-    import mitsuba as mi
     return isinstance(obj, mi.BSDF)

@@ -21,6 +21,7 @@ import mitsuba as mi
 import numpy as np
 
 from shadelab.errors import ShadelabError
+from shadelab.plugins.bsdfs import lobes
 
 RGB = ("r", "g", "b")
 # |C| of the mirror lobe diag(-1, -1, 1): the scale every Lafortune C is normalised to.
@@ -130,11 +131,10 @@ class Phong(_CosinePowerModel):
     plugin = "phong"
 
     def f(self, p, wi, wo):
-        from shadelab.plugins.bsdfs import lobes
         return lobes.phong_f(wi, wo, p["diffuse_reflectance"], p["specular_reflectance"], p["exponent"])
 
     def _norm(self, exponent):
-        return (exponent + 2) / (2 * np.pi)
+        return lobes.phong_norm(exponent)
 
 
 class BlinnPhong(_CosinePowerModel):
@@ -142,12 +142,11 @@ class BlinnPhong(_CosinePowerModel):
     plugin = "blinnphong"
 
     def f(self, p, wi, wo):
-        from shadelab.plugins.bsdfs import lobes
         return lobes.blinn_phong_f(wi, wo, p["diffuse_reflectance"], p["specular_reflectance"],
                                    p["exponent"])
 
     def _norm(self, exponent):
-        return (exponent + 8) / (8 * np.pi)
+        return lobes.blinn_phong_norm(exponent)
 
 
 # ---------------------------------------------------------------------------- Lafortune
@@ -194,7 +193,6 @@ class Lafortune(Model):
         return params
 
     def f(self, p, wi, wo):
-        from shadelab.plugins.bsdfs import lobes
         evaluated = [{**lobe, "matrix": mi.Matrix3f(*lobe["matrix"])} if "matrix" in lobe else lobe
                      for lobe in p["lobes"]]
         return lobes.lafortune_f(wi, wo, p["diffuse_reflectance"], evaluated)

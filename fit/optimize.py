@@ -27,7 +27,8 @@ from shadelab.errors import ShadelabError
 
 from .models import make_model
 from .refine import levenberg_marquardt
-from .samples import BRDFSamples, require_rgb_variant
+from .bsdfs import require_rgb_variant
+from .samples import BRDFSamples
 
 LOSSES = ("log", "cosine_l2")
 DEFAULT_MAX_THETA_DEG = 80.0

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .samples import dir_to_spherical
+
 INCIDENCE_DEG = (0, 30, 60, 75)
 CHANNELS = (("r", "tab:red"), ("g", "tab:green"), ("b", "tab:blue"))
 # A light from the upper left and in front, the usual material-preview key light.
@@ -95,7 +97,6 @@ def plot_fit(path, fitted, reference=None, samples=None, title=""):
 
 def _plot_nearby_samples(ax, samples, theta_i, tol_deg=5.0):
     """Samples within tol_deg of the plane at theta_i (azimuths folded onto the plane)."""
-    from .samples import dir_to_spherical
     ti, pi = dir_to_spherical(samples.wi)
     to, po = dir_to_spherical(samples.wo)
     dphi = np.mod(po - pi, 2 * np.pi)

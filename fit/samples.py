@@ -1,4 +1,4 @@
-"""BRDF samples: the data a fit starts from, and how to get them from any Mitsuba BSDF.
+"""BRDF samples: the data a fit starts from (measuring them from a BSDF: :mod:`.bsdfs`).
 
 A sample is a pair of unit directions in the local shading frame (``wi``, ``wo``, both in
 the upper hemisphere) and the BRDF value ``f(wi, wo)`` in linear RGB, *without* the cosine
@@ -39,7 +39,7 @@ def dir_to_spherical(w):
     return theta, phi
 
 
-def _hemisphere(u1, u2, sampling, cos_max):
+def hemisphere_directions(u1, u2, sampling, cos_max):
     """Map unit-square points to the cap theta <= arccos(cos_max) of the upper hemisphere.
 
     uniform: cos(theta) uniform (uniform in solid angle); cosine: cos^2(theta) uniform
@@ -52,7 +52,7 @@ def _hemisphere(u1, u2, sampling, cos_max):
     return spherical_to_dir(np.arccos(np.clip(cos_theta, -1.0, 1.0)), 2 * np.pi * u2)
 
 
-def _unit_points(rng, n, sampling):
+def unit_points(rng, n, sampling):
     """n points in [0, 1)^4 (two per direction).
 
     "stratified" is a Latin hypercube: each of the four coordinates is stratified into n
@@ -229,92 +229,3 @@ def _reasons(finite, negative, below):
     parts = [(int((~finite).sum()), "with NaN or Inf"), (int(negative.sum()), "with negative values"),
              (int(below.sum()), "with a direction below the horizon")]
     return ", ".join(f"{n} {what}" for n, what in parts if n)
-
-
-# --- sampling a Mitsuba BSDF ------------------------------------------------------------
-
-def load_bsdf(bsdf):
-    """A Mitsuba BSDF from a dict, an XML ``<bsdf>`` snippet, a file path or a loaded object.
-
-    A path ending in ``.bsdf`` is an RGL measured material (Mitsuba's ``measured`` plugin);
-    a ``.xml`` path must hold exactly one ``<bsdf>`` (see :func:`shadelab.fit.sources.bsdf_from_xml`).
-    """
-    import mitsuba as mi
-
-    if isinstance(bsdf, mi.BSDF):
-        return bsdf
-    if isinstance(bsdf, dict):
-        return mi.load_dict(bsdf)
-    if isinstance(bsdf, str):
-        text = bsdf.strip()
-        if text.startswith("<"):
-            if "version=" not in text.split(">", 1)[0]:
-                text = text.replace("<bsdf", '<bsdf version="3.0.0"', 1)
-            return mi.load_string(text)
-        from .sources import bsdf_from_file
-        return bsdf_from_file(bsdf)
-    raise ShadelabError(f"cannot make a BSDF from {type(bsdf).__name__}: give a dict, an XML "
-                        "<bsdf> snippet, a .bsdf/.xml path or a loaded mi.BSDF")
-
-
-def require_rgb_variant():
-    import mitsuba as mi
-    if not mi.variant() or "rgb" not in mi.variant():
-        raise ShadelabError(f"BRDF fitting works on RGB values, but the active variant is "
-                            f"{mi.variant()}: call shadelab.set_variant('llvm_ad_rgb') first")
-
-
-def bsdf_function(bsdf):
-    """``f(wi, wo) -> (N, 3)`` numpy BRDF values (no cosine) of a Mitsuba BSDF, in RGB."""
-    import drjit as dr
-    import mitsuba as mi
-
-    require_rgb_variant()
-    bsdf = load_bsdf(bsdf)
-
-    def f(wi, wo):
-        wi, wo = np.atleast_2d(wi), np.atleast_2d(wo)
-        si = dr.zeros(mi.SurfaceInteraction3f, len(wi))
-        si.wi = mi.Vector3f(*wi.T)
-        si.uv = mi.Point2f(0.5, 0.5)
-        si.n = mi.Normal3f(0, 0, 1)
-        si.sh_frame = mi.Frame3f(si.n)
-        value = bsdf.eval(mi.BSDFContext(), si, mi.Vector3f(*wo.T))
-        value = np.array(mi.Color3f(value), dtype=np.float64).T
-        # eval includes cos(theta_o); a sample exactly at the horizon keeps f = 0 there.
-        cos_o = wo[:, 2:3]
-        return np.divide(value, cos_o, out=np.zeros_like(value), where=cos_o > 0)
-
-    return f
-
-
-def sample_bsdf(bsdf, n: int, sampling: str = "uniform", seed: int = 0, noise: float = 0.0,
-                max_theta_deg: float | None = None) -> BRDFSamples:
-    """Measure ``n`` BRDF samples of any Mitsuba BSDF (dict, XML snippet, path or object).
-
-    sampling: "uniform" (uniform in solid angle for wi and wo), "stratified" (a Latin
-    hypercube over both directions) or "cosine" (density proportional to cos theta).
-    noise: relative measurement noise; each value is multiplied by exp(noise z), z ~ N(0, 1)
-    per channel (log-normal, so values stay positive). max_theta_deg: no direction further
-    than this from the normal, as on a gonioreflectometer that cannot reach grazing angles.
-    Negative RGB channels (out-of-gamut spectral data) are clipped to 0.
-    """
-    if sampling not in SAMPLINGS:
-        raise ShadelabError(f"unknown sampling '{sampling}': choose one of {', '.join(SAMPLINGS)}")
-    if int(n) <= 0:
-        raise ShadelabError(f"sample count {n} must be positive")
-    if noise < 0:
-        raise ShadelabError(f"noise {noise} must be >= 0 (a relative standard deviation)")
-    f = bsdf_function(bsdf)
-    rng = np.random.default_rng(seed)
-    cos_max = 0.0 if max_theta_deg is None else float(np.cos(np.radians(max_theta_deg)))
-    u = _unit_points(rng, int(n), sampling)
-    wi = _hemisphere(u[0], u[1], sampling, cos_max)
-    wo = _hemisphere(u[2], u[3], sampling, cos_max)
-    # Measured spectral data (RGL) converted to RGB leave the gamut for saturated colours:
-    # a channel can come out slightly negative. That is the conversion, not the material,
-    # so clip the channel rather than drop the sample (BRDFSamples would drop it).
-    value = np.maximum(f(wi, wo), 0.0)
-    if noise > 0:
-        value = value * np.exp(noise * rng.standard_normal(value.shape))
-    return BRDFSamples(wi, wo, value)

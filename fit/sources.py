@@ -1,5 +1,10 @@
 """Where measured data come from: one function that turns a file into BRDF samples.
 
+Layering of ``shadelab.fit`` (each module imports only those above it):
+    samples  (data, directions)  <-  bsdfs (Mitsuba BSDFs: load, evaluate, sample)
+    <-  merl (MERL tables)  <-  sources (any file)  <-  models  <-  refine  <-  optimize
+    <-  baseline, plots  <-  batch
+
 Supported sources (chosen by extension):
     .binary        MERL table (shadelab.fit.merl)
     .bsdf          RGL measured material, through Mitsuba's ``measured`` plugin
@@ -8,47 +13,18 @@ Supported sources (chosen by extension):
 """
 from __future__ import annotations
 
+import hashlib
 import os
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from typing import Callable
 
-from shadelab import scenes
 from shadelab.errors import ShadelabError
 
-from .samples import BRDFSamples, bsdf_function, sample_bsdf
+from .bsdfs import bsdf_from_file, bsdf_function, sample_bsdf
+from .merl import load_merl
+from .samples import BRDFSamples
 
 EXTENSIONS = (".binary", ".bsdf", ".npz", ".csv", ".xml")
-
-
-def bsdf_from_file(path: str):
-    """A Mitsuba BSDF from an RGL ``.bsdf`` file or an XML file with one top-level <bsdf>."""
-    import mitsuba as mi
-
-    if not os.path.isfile(path):
-        raise ShadelabError(f"{path}: no such file")
-    ext = os.path.splitext(path)[1].lower()
-    if ext == ".bsdf":
-        return mi.load_dict({"type": "measured", "filename": os.path.abspath(path)})
-    if ext != ".xml":
-        raise ShadelabError(f"{path}: not a BSDF file; give a .bsdf (RGL) or .xml (one <bsdf>)")
-    try:
-        root = ET.parse(path).getroot()
-    except ET.ParseError as e:
-        raise ShadelabError(f"{path}: not valid XML ({e})") from None
-    found = [root] if root.tag == "bsdf" else [e for e in root if e.tag == "bsdf"]
-    if len(found) != 1:
-        raise ShadelabError(f"{path}: holds {len(found)} top-level <bsdf> elements, expected one; "
-                            "put the material to fit alone in the file")
-    defaults = {e.get("name"): e.get("value") for e in root.iter("default")}
-    element = found[0]
-    element.set("version", root.get("version", "3.0.0"))
-    # Relative file names inside the <bsdf> (textures, measured data) resolve from the XML's folder.
-    try:
-        return scenes.load_xml_text(ET.tostring(element, encoding="unicode"),
-                                    os.path.dirname(os.path.abspath(path)), **defaults)
-    except Exception as e:
-        raise ShadelabError(f"{path}: the <bsdf> does not load ({str(e).splitlines()[-1]})") from None
 
 
 @dataclass
@@ -64,7 +40,6 @@ def load_source(path: str, n: int = 100_000, seed: int = 0, sampling: str = "str
                 max_theta_deg: float | None = None) -> Source:
     """Samples from any supported file: ``n`` of them (a random subset for MERL, a fresh
     measurement for .bsdf/.xml); sample files are used as they are."""
-    from .merl import load_merl
 
     ext = os.path.splitext(path)[1].lower()
     name = os.path.splitext(os.path.basename(path))[0]
@@ -79,3 +54,35 @@ def load_source(path: str, n: int = 100_000, seed: int = 0, sampling: str = "str
         return Source(BRDFSamples.load(path).within(max_theta_deg), None, name)
     bsdf = bsdf_from_file(path)
     return Source(sample_bsdf(bsdf, n, sampling, seed, max_theta_deg=max_theta_deg), bsdf_function(bsdf), name)
+
+
+def find_sources(paths) -> list[str]:
+    """The source files named by ``paths``: files as given, folders searched (recursively,
+    sorted) for the supported extensions; an error names a path that gives nothing."""
+    found = []
+    for path in paths:
+        if os.path.isdir(path):
+            inside = sorted(os.path.join(folder, name) for folder, _, names in os.walk(path)
+                            for name in names if os.path.splitext(name)[1].lower() in EXTENSIONS)
+            if not inside:
+                raise ShadelabError(f"{path}: the folder holds no {'/'.join(EXTENSIONS)} file; "
+                                    "give a folder of measured data or the files themselves")
+            found += inside
+        elif os.path.isfile(path):
+            found.append(path)
+        else:
+            raise ShadelabError(f"{path}: no such file or folder")
+    return found
+
+
+def content_hash(path: str) -> str:
+    """SHA-256 of a file's bytes (hex, first 16 digits): the identity of a source in a batch.
+
+    An XML source may load further files (textures, a measured table): their bytes are not
+    included, a rerun after changing only them reuses the earlier result.
+    """
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()[:16]

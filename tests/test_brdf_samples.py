@@ -6,7 +6,8 @@ import pytest
 
 from shadelab.errors import ShadelabError
 from shadelab.fit import BRDFSamples, bsdf_function, sample_bsdf
-from shadelab.fit.sources import bsdf_from_file, load_source
+from shadelab.fit.bsdfs import bsdf_from_file
+from shadelab.fit.sources import load_source
 
 from bsdf_checks import random_hemisphere
 from conftest import shared_path

@@ -61,7 +61,7 @@ def run(args) -> int:
         written.append(args.xml)
     if args.plot:
         from shadelab.fit.plots import plot_fit
-        from shadelab.fit.samples import bsdf_function
+        from shadelab.fit import bsdf_function
         plot_fit(args.plot, bsdf_function(result.bsdf()), source.reference, source.samples,
                  f"{source.name}: {result.model} ({args.loss} loss {result.loss:.4g})")
         written.append(args.plot)

@@ -23,10 +23,10 @@ MODEL, LOBES = "lafortune", 1
 
 def _imports():
     try:
-        from shadelab.fit import models, optimize, samples
+        from shadelab.fit import bsdfs, models, optimize
     except ImportError as e:
         raise NotAvailable(f"shadelab.fit (issue 7) cannot be imported ({e})") from None
-    return models, optimize, samples
+    return models, optimize, bsdfs
 
 
 def scipy_fit(objective, theta0, max_nfev: int):
