@@ -6,7 +6,10 @@
    ../shared/data is absent), model (Lafortune, 1-3 lobes), loss (log) and initialisation
    (restart 0 of each) fitted both ways: final loss and wall time for 10^4, 10^5, 10^6 samples
    (scipy at 10^6 with 1-2 lobes only: with 3 lobes it alone would take about 10 minutes here).
-2. Loss per model (phong, blinnphong, lafortune 1-3 lobes, disney) per RGL material, and
+2. The default ``fit()`` (nested from Phong and 1 lobe, every restart, the JIT warm-up
+   excluded) against scipy's MINPACK LM (``least_squares(method='lm')``) from the fitter's
+   first initialisation, on 10^5 samples with 2 lobes: the speed ratio and the losses.
+3. Loss per model (phong, blinnphong, lafortune 1-3 lobes, disney) per RGL material, and
    the half-vector vs mirror-lobe comparison of Ngan et al. 2005 (Blinn-Phong vs Phong).
 Prints `name  ours  reference  ratio` (ratio = ours / reference: below 1 is a lower loss,
 or a shorter time); writes the plot and summary.md to benchmarks/results/fit/.
@@ -42,7 +45,7 @@ def autodiff_vs_scipy(bench, sizes, lobe_counts, iterations):
     for n in sizes:
         samples = sample_bsdf(bsdf, n, "stratified", seed=0, max_theta_deg=80)
         for lobes in lobe_counts:
-            ours = fit(samples, "lafortune", lobes, iterations=iterations, restarts=1)
+            ours = fit(samples, "lafortune", lobes, iterations=iterations, restarts=1, nested=False)
             tag = f"{name}/lafortune{lobes}/N={n:.0e}"
             if n * lobes > SCIPY_MAX:
                 print(f"{tag}: adam+lm loss {ours.loss:.6g} in {ours.seconds:.3g} s (scipy not run)", flush=True)
@@ -53,6 +56,25 @@ def autodiff_vs_scipy(bench, sizes, lobe_counts, iterations):
             bench.line(f"{tag} seconds (adam+lm, scipy)", ours.seconds, theirs.seconds)
             rows.append((n, lobes, ours, theirs))
     return name, rows
+
+
+def default_vs_scipy(bench, n=100_000, lobes=2):
+    """The default fit (all its restarts, nested starts included) against one scipy LM run."""
+    from shadelab.fit import fit, sample_bsdf
+    from shadelab.fit.baseline import fit_scipy
+    bsdf, name = source_bsdf()
+    samples = sample_bsdf(bsdf, n, "stratified", seed=0, max_theta_deg=80)
+    fit(samples, "lafortune", lobes, iterations=30)            # JIT warm-up, untimed
+    start = time.perf_counter()
+    ours = fit(samples, "lafortune", lobes)
+    ours_s = time.perf_counter() - start
+    start = time.perf_counter()
+    theirs = fit_scipy(samples, "lafortune", lobes, restarts=1, method="lm")
+    theirs_s = time.perf_counter() - start
+    tag = f"{name}/lafortune{lobes}/N={n:.0e} default fit() vs scipy lm"
+    bench.line(f"{tag} seconds", ours_s, theirs_s)
+    bench.line(f"{tag} loss", ours.loss, theirs.loss)
+    return ours_s, theirs_s, ours.loss, theirs.loss
 
 
 def rgl_table(bench, n, iterations, restarts):
@@ -67,13 +89,15 @@ def rgl_table(bench, n, iterations, restarts):
         for model, lobes in MODELS:
             label = model if model != "lafortune" else f"lafortune{lobes}"
             table[material][label] = fit(samples, model, lobes, iterations=iterations, restarts=restarts).loss
+        bench.line(f"{material} lafortune1 vs phong (loss, nested: <= 1.01)", table[material]["lafortune1"],
+                   table[material]["phong"])
         bench.line(f"{material} blinnphong vs phong (loss)", table[material]["blinnphong"], table[material]["phong"])
         bench.line(f"{material} lafortune3 vs lafortune1 (loss)", table[material]["lafortune3"],
                    table[material]["lafortune1"])
     return table
 
 
-def plots_and_summary(bench, name, rows, table, seconds, rgl_samples):
+def plots_and_summary(bench, name, rows, table, seconds, rgl_samples, default):
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
     # Final loss against wall time: one point per fit, a line from scipy's to ours.
     for n, lobes, ours, theirs in rows:
@@ -117,6 +141,10 @@ def plots_and_summary(bench, name, rows, table, seconds, rgl_samples):
         else:
             md.append(f"| {n:.0e} | {lobes} | {ours.loss:.5g} | {theirs.loss:.5g} | {ours.seconds:.2f} | "
                       f"{theirs.seconds:.2f} | {theirs.seconds / ours.seconds:.1f}x |")
+    ours_s, theirs_s, ours_loss, theirs_loss = default
+    md += ["", "The default `fit()` (nested: Phong, then 1 lobe, then 2; every restart; JIT warm-up excluded) "
+           f"against one scipy LM run from the fitter's first initialisation, 10^5 samples, 2 lobes: "
+           f"{ours_s:.2f} s vs {theirs_s:.2f} s ({theirs_s / ours_s:.1f}x faster), loss {ours_loss:.5g} vs {theirs_loss:.5g}."]
     if any(theirs is None for *_, theirs in rows):
         md += ["", f"scipy was not run where samples x lobes > {SCIPY_MAX:.0e}: at 10^5 samples it needs "
                "about 45 s for 3 lobes and its cost grows linearly with the samples."]
@@ -138,13 +166,14 @@ def main():
     import shadelab
     shadelab.set_variant("llvm_ad_rgb")
     start = time.perf_counter()
+    default = default_vs_scipy(bench)
     if bench.quick:
         name, rows = autodiff_vs_scipy(bench, [10_000, 100_000], [1], 3000)
         rgl_samples, table = 10_000, (rgl_table(bench, 10_000, 800, 1) if os.path.isdir(RGL) else {})
     else:
         name, rows = autodiff_vs_scipy(bench, [10_000, 100_000, 1_000_000], [1, 2, 3], 3000)
         rgl_samples, table = 30_000, (rgl_table(bench, 30_000, 3000, 3) if os.path.isdir(RGL) else {})
-    plots_and_summary(bench, name, rows, table, time.perf_counter() - start, rgl_samples)
+    plots_and_summary(bench, name, rows, table, time.perf_counter() - start, rgl_samples, default)
 
 
 if __name__ == "__main__":

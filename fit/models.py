@@ -11,6 +11,14 @@ Constraints are reparameterisations, never clamps (a clamp has zero gradient):
     Lafortune C             C = sqrt(3) c / |c|  (Frobenius norm of diag(-1, -1, 1))
 The last one removes the degeneracy of the Lafortune lobe, which depends on k_s and |C|
 only through k_s |C|^p: with |C| fixed, a mirror-like C = diag(-1, -1, 1) has peak k_s.
+
+Nesting: a model that contains another names it (``parent()``) and maps the parent's fitted
+parameters into its own (``embed``), so that its fit can start where the parent's ended:
+    Phong  ->  Lafortune 1 lobe    exactly: C = diag(-1, -1, 1), the same exponent p and
+                                   k_s,L = k_s (p + 2) / (2 pi) (Phong's normalisation folded in)
+    Lafortune n-1  ->  Lafortune n the n-1 lobes as fitted plus a new lobe (candidates: sharper,
+                                   broader, retro-reflective, normal, grazing; k_s from the residual)
+Blinn-Phong's half-vector lobe and Disney contain neither, and start afresh.
 """
 from __future__ import annotations
 
@@ -29,6 +37,12 @@ C_NORM = math.sqrt(3.0)
 EPS = 1e-12
 # Starting axes C of a Lafortune lobe: forward (specular), retro-reflective, along the normal.
 LOBE_KINDS = ((-1.0, -1.0, 1.0), (1.0, 1.0, 1.0), (0.1, 0.1, 1.0))
+# The mirror lobe: Phong's r.l = l.diag(-1, -1, 1).e.
+PHONG_C = (-1.0, -1.0, 1.0)
+# A new lobe's k_s relative to the largest residual the (n-1)-lobe fit leaves, tried in turn;
+# OFF_SCALE is the lobe switched off (the n-1 lobe fit itself, up to 1e-7 of the loss).
+NEW_LOBE_SCALES = (0.05, 0.2, 0.6, 1.0)
+OFF_SCALE = 1e-7
 
 
 def sigmoid(x):
@@ -71,6 +85,23 @@ class Model:
 
     def evaluate(self, theta, wi, wo):
         return self.f(self.constrained(self.raw(theta)), wi, wo)
+
+    label = None
+
+    def parent(self):
+        """The model this one contains (its fit starts from the parent's), or None."""
+        return None
+
+    def embed(self, parent, theta, samples, residual):
+        """Starting points (raw vectors) made from the parent's fitted raw ``theta``.
+
+        ``residual``: measured minus parent f on ``samples`` (N x 3), to size what is added.
+        """
+        raise ShadelabError(f"{self.plugin} contains no other model")
+
+    def channel_donors(self, theta):
+        """Raw vectors with one channel's parameters given to all (Lafortune), or None."""
+        return None
 
     def values(self, theta):
         """The constrained parameters as Python floats / lists (for reports and XML)."""
@@ -128,7 +159,7 @@ class _CosinePowerModel(Model):
 
 class Phong(_CosinePowerModel):
     """Modified Phong, physical normalisation (plugin ``phong``, mode physical)."""
-    plugin = "phong"
+    plugin = label = "phong"
 
     def f(self, p, wi, wo):
         return lobes.phong_f(wi, wo, p["diffuse_reflectance"], p["specular_reflectance"], p["exponent"])
@@ -139,7 +170,7 @@ class Phong(_CosinePowerModel):
 
 class BlinnPhong(_CosinePowerModel):
     """Blinn-Phong, physical normalisation (plugin ``blinnphong``, mode physical)."""
-    plugin = "blinnphong"
+    plugin = label = "blinnphong"
 
     def f(self, p, wi, wo):
         return lobes.blinn_phong_f(wi, wo, p["diffuse_reflectance"], p["specular_reflectance"],
@@ -167,6 +198,7 @@ class Lafortune(Model):
         if int(lobes) < 1:
             raise ShadelabError(f"a Lafortune fit needs at least one lobe, not {lobes}")
         self.lobes, self.matrix = int(lobes), matrix
+        self.label = f"lafortune:{self.lobes}" + ("" if matrix == "diagonal" else ":full")
         if matrix == "diagonal":
             # Channel-major: the three entries of one channel's C are normalised together.
             self.c_names = [f"{c}.{ch}" for ch in RGB for c in ("cx", "cy", "cz")]
@@ -219,6 +251,60 @@ class Lafortune(Model):
             theta.append(math.log(exponent))
         return np.array(theta)
 
+    def parent(self):
+        return Phong() if self.lobes == 1 else Lafortune(self.lobes - 1, self.matrix)
+
+    def _lobe_block(self, log_ks, c, log_exponent):
+        """The raw parameters of one lobe with axis ``c`` (3 diagonal entries)."""
+        c = np.asarray(c, dtype=np.float64)
+        shape = np.tile(c, 3) if self.matrix == "diagonal" else np.diag(c).ravel()
+        return list(log_ks) + list(shape) + [float(log_exponent)]
+
+    def embed(self, parent, theta, samples, residual):
+        theta = np.asarray(theta, dtype=np.float64)
+        if isinstance(parent, Phong):
+            # Exactly the Phong fit: same k_d, the mirror axis, k_s with (p + 2) / (2 pi) folded in.
+            p = parent.values(theta)
+            ks = np.asarray(p["specular_reflectance"]) * lobes.phong_norm(p["exponent"])
+            return [np.array(list(theta[:3]) + self._lobe_block(np.log(np.maximum(ks, 1e-30)), PHONG_C,
+                                                                 math.log(p["exponent"])))]
+        exponents = [lobe["exponent"] for lobe in parent.values(theta)["lobes"]]
+        # The new lobe is sized by what the n-1 lobes leave unexplained (per channel), and
+        # tried in several shapes: those of the data's usual features.
+        peak = np.maximum(np.percentile(residual, 99.9, axis=0), 1e-4)
+        shapes = [(PHONG_C, 4.0 * max(exponents)),          # a sharper highlight (a clear coat)
+                  (PHONG_C, max(min(exponents) / 4.0, 1.0)),  # a broader one (haze)
+                  ((1.0, 1.0, 1.0), 5.0),                   # retro-reflection
+                  ((0.1, 0.1, 1.0), 5.0),                   # towards the normal
+                  ((-1.0, -1.0, 0.3), 5.0)]                 # towards grazing (off-specular, sheen)
+        starts = [np.concatenate([theta, self._lobe_block(np.log(OFF_SCALE * peak), PHONG_C, math.log(max(exponents)))])]
+        for c, exponent in shapes:
+            for scale in NEW_LOBE_SCALES:
+                starts.append(np.concatenate([theta, self._lobe_block(np.log(scale * peak), c, math.log(exponent))]))
+        return starts
+
+    def channel_donors(self, theta):
+        """For a diagonal C: three raw vectors, the j-th with every channel's lobes (k_s, C)
+        set to channel j's, k_d kept; None for a full C (its lobes are shared already).
+
+        Given the lobes' exponents (shared by the channels) the loss is a sum of independent
+        per-channel problems, and each channel's descent may end in a basin of its own: the
+        red lobe broad, the blue one sharp, a coloured highlight where the measured one is
+        white. A channel takes a donor's lobes where they fit it better (see optimize.fit).
+        """
+        if self.matrix != "diagonal":
+            return None
+        theta = np.asarray(theta, dtype=np.float64)
+        index = {n: k for k, n in enumerate(self.names)}
+        donors = []
+        for j in RGB:
+            donor = theta.copy()
+            for n, k in index.items():
+                if n.startswith("lobe") and not n.endswith("log_exponent"):
+                    donor[k] = theta[index[n[:-1] + j]]
+            donors.append(donor)
+        return donors
+
     def plugin_params(self, theta):
         v = self.values(theta)
         params = {"diffuse_reflectance": _rgb(v["diffuse_reflectance"])}
@@ -240,7 +326,7 @@ class Disney(Model):
 
     ``anisotropic`` stays 0: the data a fit sees (MERL, RGL) are isotropic.
     """
-    plugin = "disney"
+    plugin = label = "disney"
     SCALARS = ("roughness", "metallic", "specular", "spec_tint", "sheen", "sheen_tint",
                "clearcoat", "clearcoat_gloss", "subsurface")
     # Restarts cycle through (roughness, metallic): glossy dielectric, rough metal, ...

@@ -93,6 +93,11 @@ class Objective:
         r = np.array(self.residuals(self.model.raw(theta)), dtype=np.float64)
         return r.ravel() / np.sqrt(r.size)
 
+    def channel_losses(self, theta) -> np.ndarray:
+        """The loss of each RGB channel (they sum to ``value``)."""
+        r = np.array(self.residuals(self.model.raw(theta)), dtype=np.float64)
+        return np.mean(r * r, axis=1) / 3.0
+
     def gradient(self, theta) -> np.ndarray:
         raw = self.model.raw(theta)
         dr.enable_grad(list(raw.values()))
@@ -184,7 +189,9 @@ def _adam_run(objective, step, theta0, iterations, lr, rtol, window, batch_size,
     opt = mi.ad.Adam(lr=lr)
     for name, v in zip(names, theta0):
         opt[name] = mi.Float(float(v))
-    history, checks, best = [], [], (np.inf, np.asarray(theta0, dtype=np.float64))
+    # The start counts as seen: a descent never ends above where it began.
+    theta0 = np.asarray(theta0, dtype=np.float64)
+    history, checks, best = [], [], (objective.value(theta0), theta0)
     # Learning rate decays exponentially to 1% of lr over the iteration budget (piecewise
     # constant over each window: see adam_step).
     decay = 0.01 ** (1.0 / max(iterations, 1))
@@ -206,7 +213,7 @@ def _adam_run(objective, step, theta0, iterations, lr, rtol, window, batch_size,
             opt.set_learning_rate(lr * decay ** (it + 1))
             theta = np.array([float(opt[n][0]) for n in names])
             checks.append(objective.value(theta))
-            if checks[-1] < best[0]:
+            if checks[-1] < best[0] or not np.isfinite(best[0]):
                 best = (checks[-1], theta)
             if len(checks) >= 4 and checks[-2] - checks[-1] < rtol * checks[-2]:
                 break
@@ -215,12 +222,30 @@ def _adam_run(objective, step, theta0, iterations, lr, rtol, window, batch_size,
     return (theta if objective.value(theta) <= best[0] else best[1]), history
 
 
+# How many of the nested candidates (the parent's fit plus a new lobe, best first) are refined.
+NESTED_REFINED = 2
+# Samples on which each start is refined by LM before the best is polished on all samples:
+# a start's basin shows on a subset, and an LM step costs in proportion to the samples.
+SCREEN_SAMPLES = 1 << 14
+
+
 def fit(samples: BRDFSamples, model="lafortune", lobes=2, matrix="diagonal", loss="log",
         iterations=3000, restarts=3, seed=0, lr=0.1, max_theta_deg=DEFAULT_MAX_THETA_DEG,
-        rtol=1e-3, window=25, batch_size=4096, refine_iterations=100, progress=False) -> FitResult:
+        rtol=1e-3, window=25, batch_size=4096, refine_iterations=100, progress=False,
+        nested=True, start=None) -> FitResult:
     """Fit ``model`` ("lafortune", "phong", "blinnphong", "disney") to BRDF samples.
 
-    From each of ``restarts`` distinct initialisations (the best is kept):
+    Nested by construction (``nested=True``): a model that contains another (Lafortune 1
+    lobe contains Phong, n lobes contain n - 1: :meth:`Model.parent`) first fits that one
+    with the same settings, or takes ``start`` (its FitResult), and starts from its solution
+    mapped into its own parameters (:meth:`Model.embed`). Those starts descend by
+    Levenberg-Marquardt only, and a descent never ends above its start, so the loss is at
+    most the parent's: loss(Lafortune 1) <= loss(Phong), loss(Lafortune n) <= loss(n - 1).
+    ``seconds`` includes the parent's fit.
+
+    Every start refined counts as one of the ``restarts``: a nested model's (at most
+    NESTED_REFINED candidates, best first), then fresh initialisations; the best is kept.
+    From a fresh one:
 
     1. Adam (Dr.Jit autodiff through the plugin's own math) for at most ``iterations``
        steps, the learning rate decaying from ``lr`` to lr / 100; it stops early when
@@ -233,48 +258,134 @@ def fit(samples: BRDFSamples, model="lafortune", lobes=2, matrix="diagonal", los
        of steps (hence the loose default ``rtol``: hand over once Adam's progress slows).
 
     ``history`` is Adam's (minibatch) loss per step, then the loss after each accepted
-    Levenberg-Marquardt step; the reported loss is on all samples. ``progress``: a tqdm
-    bar with the loss.
+    Levenberg-Marquardt step; the reported loss is on all samples. ``restart_losses``: the
+    final loss from each start, nested starts first. ``progress``: a tqdm bar with the loss.
     """
     if int(restarts) < 1 or int(iterations) < 1:
         raise ShadelabError("fit needs restarts >= 1 and iterations >= 1")
     m = make_model(model, lobes, matrix)
+    options = dict(loss=loss, iterations=iterations, restarts=restarts, seed=seed, lr=lr,
+                   max_theta_deg=max_theta_deg, rtol=rtol, window=window, batch_size=batch_size,
+                   refine_iterations=refine_iterations, progress=progress)
+    start_time = time.perf_counter()
+    parent = m.parent() if nested else None
+    if parent is not None and start is None:
+        start = fit(samples, parent.plugin, getattr(parent, "lobes", 1), getattr(parent, "matrix", matrix),
+                    nested=True, **options)
     objective = Objective(m, samples, loss, max_theta_deg)
+    nested_starts = [] if parent is None else _nested_starts(m, parent, start, objective)
+    # Every start refined counts as a restart: the nested ones first (at most NESTED_REFINED).
+    refined = min(len(nested_starts), NESTED_REFINED, int(restarts))
+    result = _fit_from(m, objective, nested_starts, refined, int(restarts) - refined, **options)
+    result.seconds = time.perf_counter() - start_time
+    return result
+
+
+def _nested_starts(m, parent, start, objective):
+    """The parent's solution embedded in ``m``: candidates, best (lowest loss) first."""
+    theta = np.asarray(start.theta, dtype=np.float64)
+    if len(theta) != len(parent.names):
+        raise ShadelabError(f"the start given to a {m.label} fit is not a {parent.label} fit "
+                            f"({len(theta)} parameters, expected {len(parent.names)})")
+    s = objective.samples
+    fitted = np.array(parent.evaluate(theta, mi.Vector3f(*s.wi.T), mi.Vector3f(*s.wo.T)), dtype=np.float64).T
+    candidates = m.embed(parent, theta, s, s.value - fitted)
+    losses = [objective.value(c) for c in candidates]
+    order = [k for k in np.argsort(losses) if np.isfinite(losses[k])]
+    return [candidates[k] for k in order]
+
+
+def _share_channels(m, objective, best, refine_iterations):
+    """Each channel takes the lobes of the channel that fits it best (its own included),
+    then LM on all samples; kept where the loss is lower (Lafortune.channel_donors)."""
+    final, theta, history = best
+    donors = m.channel_donors(theta)
+    losses = np.array([objective.channel_losses(d) for d in donors])   # donor x channel
+    choice = np.argmin(losses, axis=0)
+    if np.all(choice == np.arange(3)):
+        return best
+    mixed = theta.copy()
+    index = {n: k for k, n in enumerate(m.names)}
+    for c, channel in enumerate("rgb"):
+        for n, k in index.items():
+            if n.endswith("." + channel) and n.startswith("lobe"):
+                mixed[k] = donors[choice[c]][k]
+    if refine_iterations > 0:
+        mixed, refined = levenberg_marquardt(objective, mixed, refine_iterations)
+    else:
+        refined = []
+    loss = objective.value(mixed)
+    return (loss, mixed, history + refined) if np.isfinite(loss) and loss < final else best
+
+
+def _fit_from(m, objective, nested_starts, refined, fresh, loss, iterations, restarts, seed, lr, max_theta_deg,
+              rtol, window, batch_size, refine_iterations, progress):
+    """Descend from the nested starts (LM alone) and from ``fresh`` initialisations (Adam, then LM)."""
     # Separate streams: the initialisations must not depend on the minibatches drawn, so
     # that the scipy baseline (shadelab.fit.baseline) starts from the very same points.
     init_rng, batch_rng = initial_rng(seed), np.random.default_rng([seed, 1])
     bar = None
     if progress:
         from tqdm import tqdm
-        bar = tqdm(total=int(restarts) * (int(iterations) + int(refine_iterations)), desc=f"fit {model}",
-                   unit="it", leave=False)
+        bar = tqdm(total=fresh * int(iterations) + (fresh + refined + 1) * int(refine_iterations),
+                   desc=f"fit {m.label}", unit="it", leave=False)
     start = time.perf_counter()
-    step = adam_step(objective, iterations, window)
-    best, restart_losses = None, []
+    step = adam_step(objective, iterations, window) if fresh > 0 else None
+    best, polish, restart_losses = None, None, []
+    # Each start is refined on a fixed random subset of the samples; the best on all samples
+    # is then polished on all.
+    screen = objective
+    if objective.n > 2 * SCREEN_SAMPLES:
+        keep = np.sort(np.random.default_rng([seed, 2]).choice(objective.n, SCREEN_SAMPLES, replace=False))
+        screen = Objective(m, objective.samples.subset(keep), loss, None)
+    # The best nested candidate as it is: the parent's fit (the floor of this one's loss).
+    if nested_starts:
+        theta = nested_starts[0]
+        best = (objective.value(theta), theta, [])
     # No cyclic garbage collection while the frozen step may be recording: Dr.Jit arrays of
     # earlier fits released by the collector inside a recording abort the process
     # ("enqueue_host_func(): this function cannot be recorded").
     gc.collect()
     gc.disable()
     try:
-        for k in range(int(restarts)):
-            theta, history = _adam_run(objective, step, m.initial(init_rng, k, objective.samples), int(iterations),
-                                       lr, rtol, window, batch_size, batch_rng, bar)
+        # Nested starts are refined by LM (Adam's first steps would leave their basin), or
+        # descend by Adam when LM is off.
+        runs = [(theta, refine_iterations <= 0) for theta in nested_starts[:refined]]
+        runs += [(None, True) for _ in range(fresh)]
+        for k, (theta, adam) in enumerate(runs):
+            history = []
+            if adam:
+                # Restart numbers of the fresh starts: 0, 1, ... as without nesting.
+                if theta is None:
+                    theta = m.initial(init_rng, k - (len(runs) - fresh), objective.samples)
+                if step is None:
+                    step = adam_step(objective, iterations, window)
+                theta, history = _adam_run(objective, step, theta, int(iterations), lr, rtol, window,
+                                           batch_size, batch_rng, bar)
             if refine_iterations > 0 and np.isfinite(objective.value(theta)):
-                theta, refined = levenberg_marquardt(objective, theta, refine_iterations,
+                theta, refined = levenberg_marquardt(screen, theta, refine_iterations,
                                                      on_step=None if bar is None else _show(bar))
                 history += refined
             final = objective.value(theta)
             restart_losses.append(final)
-            if np.isfinite(final) and (best is None or final < best[0]):
-                best = (final, theta, history)
+            if np.isfinite(final) and (polish is None or final < polish[0]):
+                polish = (final, theta, history)
+        if polish is not None and screen is not objective and refine_iterations > 0:
+            final, theta, history = polish
+            theta, refined = levenberg_marquardt(objective, theta, refine_iterations,
+                                                 on_step=None if bar is None else _show(bar))
+            polish = (objective.value(theta), theta, history + refined)
+        if polish is not None and np.isfinite(polish[0]) and (best is None or polish[0] < best[0]):
+            best = polish
+        if best is not None and m.channel_donors(best[1]) is not None:
+            best = _share_channels(m, objective, best, refine_iterations)
     finally:
         gc.enable()
         if bar is not None:
             bar.close()
     seconds = time.perf_counter() - start
     if best is None:
-        raise ShadelabError(f"every {model} fit diverged (non-finite loss); check the samples' values")
+        raise ShadelabError(f"every {m.label} fit diverged (non-finite loss); check the samples' values")
     final, theta, history = best
     return FitResult(model=m.plugin, params=m.plugin_params(theta), loss=final, history=history,
                      seconds=seconds, iterations=len(history), loss_name=loss, samples=objective.n,

@@ -57,9 +57,9 @@ def run(ctx, section) -> None:
     samples = samples_mod.sample_bsdf({"type": "measured", "filename": path}, n, seed=0)
 
     # 1. Autodiff: full-batch Adam, so that every iteration's loss is the loss.
-    optimize.fit(samples, model=MODEL, lobes=LOBES, iterations=3, restarts=1,
+    optimize.fit(samples, model=MODEL, lobes=LOBES, iterations=3, restarts=1, nested=False,
                  batch_size=None)                                      # compile, untimed
-    adam = optimize.fit(samples, model=MODEL, lobes=LOBES, iterations=iterations, restarts=1,
+    adam = optimize.fit(samples, model=MODEL, lobes=LOBES, iterations=iterations, restarts=1, nested=False,
                         batch_size=None, seed=0)
     adam_loss = np.array(adam.history)
     adam_time = adam.seconds * np.arange(1, len(adam_loss) + 1) / len(adam_loss)
