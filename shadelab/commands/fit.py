@@ -12,8 +12,8 @@ HELP = "fit a BRDF model (lafortune, phong, blinnphong, disney) to MERL/RGL/samp
 
 
 def add_arguments(parser) -> None:
-    parser.add_argument("source", help="MERL .binary, RGL .bsdf, samples .npz/.csv, or a Mitsuba "
-                        "XML file holding one <bsdf>")
+    parser.add_argument("source", nargs="+", help="MERL .binary, RGL .bsdf, samples .npz/.csv, or a Mitsuba "
+                        "XML file holding one <bsdf>; several, or folders of them, fit a batch")
     parser.add_argument("--model", default="lafortune", choices=["lafortune", "phong", "blinnphong", "disney"])
     parser.add_argument("--lobes", type=positive_int, default=2, help="Lafortune lobes (default 2)")
     parser.add_argument("--matrix", default="diagonal", choices=["diagonal", "full"],
@@ -30,6 +30,11 @@ def add_arguments(parser) -> None:
     parser.add_argument("--xml", help="also write the fitted <bsdf> element here")
     parser.add_argument("--plot", help="also write measured-vs-fitted plots (PNG) here")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    batch = parser.add_argument_group("batch (several sources or --models; see shadelab.batch)")
+    batch.add_argument("--models", help="comma-separated, e.g. phong,blinnphong,lafortune:1,lafortune:2,disney; "
+                       "-o is then a folder")
+    batch.add_argument("--workers", type=positive_int, help="local Dask worker processes (default: the cores)")
+    batch.add_argument("--scheduler", help="address of an existing Dask scheduler, e.g. tcp://host:8786")
 
 
 def _check_output(path):
@@ -46,6 +51,10 @@ def run(args) -> int:
 
     if not 0 < args.max_theta <= 90:
         raise ShadelabError(f"--max-theta {args.max_theta}: give an angle in (0, 90] degrees")
+    from shadelab import batch
+    if batch.wanted(args):
+        return batch.run_command(args)
+    args.source = args.source[0]
     for path in (args.output, args.xml, args.plot):
         if path:
             _check_output(path)

@@ -1,0 +1,367 @@
+"""Batch fitting on Dask: every model against every source, resumable, on one machine or many.
+
+    shadelab fit ../shared/data/rgl --models phong,lafortune:1,lafortune:2,disney -o fits/
+    shadelab fit a.bsdf b.binary --models phong -o fits/ --scheduler tcp://10.0.0.5:8786
+
+A *pair* (source, model) is one task: :func:`fit_pair`, a pure function of the source's
+content (checked by its hash), the model and the options; it returns a plain record
+(loss, JSON, XML, plot bytes) and writes nothing. The client owns OUTDIR: each finished
+pair is written at once, atomically, to ``OUTDIR/pairs/<key>.json`` with ``key`` a hash of
+the source's content, the model and every option that changes the result (:func:`pair_key`);
+a rerun reuses those (and says how many). A Lafortune n-lobe pair takes its (n-1)-lobe
+(or Phong) pair's result as its start when both are in the batch (a Dask dependency), so
+the nesting loss(n) <= loss(n-1) holds across the table; the result is the one the pair
+would compute alone (the fit is deterministic), hence the key does not name the parent.
+
+Dask: by default an embedded ``LocalCluster`` of ``workers`` processes with one task each,
+Dr.Jit's thread pool per worker sized so the cores are not oversubscribed; ``scheduler``
+sends the tasks to an existing cluster (``dask scheduler`` / ``dask worker``, dask-jobqueue,
+Kubernetes). A worker that dies mid-task is replaced and its task rerun by Dask (``RETRIES``);
+a pair that fails for a reason of its own (bad data) becomes ``status`` ``error: <one line>``.
+"""
+from __future__ import annotations
+
+import csv
+import hashlib
+import io
+import json
+import logging
+import os
+import time
+from dataclasses import dataclass
+
+from .errors import ShadelabError
+
+# Model names a batch accepts: the plugin, or lafortune:N (N lobes).
+PLAIN_MODELS = ("phong", "blinnphong", "disney")
+MAX_LOBES = 8
+# Times Dask reruns a task whose worker died (killed, out of memory) before giving up.
+RETRIES = 3
+# Options of a fit that change its result: part of every pair's key.
+RESULT_OPTIONS = ("samples", "seed", "loss", "matrix", "iterations", "restarts", "max_theta")
+CSV_COLUMNS = ("source", "model", "lobes", "loss", "seconds", "status", "task_seconds", "loss_name", "samples", "hash",
+               "key", "json", "xml", "plot")
+
+
+@dataclass(frozen=True)
+class ModelSpec:
+    plugin: str
+    lobes: int = 1
+
+    @property
+    def label(self) -> str:
+        return f"lafortune:{self.lobes}" if self.plugin == "lafortune" else self.plugin
+
+    @property
+    def parent(self):
+        """The spec whose result starts this one (nesting), or None."""
+        if self.plugin != "lafortune":
+            return None
+        return ModelSpec("phong") if self.lobes == 1 else ModelSpec("lafortune", self.lobes - 1)
+
+
+def parse_models(text: str) -> list[ModelSpec]:
+    """``phong,blinnphong,lafortune:2,disney`` -> specs (``lafortune`` alone: 2 lobes)."""
+    specs = []
+    for item in (t.strip() for t in text.split(",")):
+        name, _, lobes = item.partition(":")
+        if name in PLAIN_MODELS and not lobes:
+            specs.append(ModelSpec(name))
+        elif name == "lafortune":
+            try:
+                n = int(lobes or 2)
+            except ValueError:
+                n = 0
+            if not 1 <= n <= MAX_LOBES:
+                raise ShadelabError(f"--models: '{item}' needs 1 to {MAX_LOBES} lobes, e.g. lafortune:2")
+            specs.append(ModelSpec("lafortune", n))
+        else:
+            raise ShadelabError(f"--models: unknown model '{item}'; choose from {', '.join(PLAIN_MODELS)}, "
+                                "lafortune:N (comma-separated)")
+    if len(set(specs)) != len(specs):
+        raise ShadelabError(f"--models {text}: a model is named twice")
+    return specs
+
+
+def pair_key(content_hash: str, spec: ModelSpec, options: dict) -> str:
+    """The identity of a result: the source's bytes, the model, the options that change it."""
+    text = json.dumps({"source": content_hash, "model": spec.label,
+                       "options": {k: options[k] for k in RESULT_OPTIONS}}, sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _one_line(e: BaseException) -> str:
+    lines = [line for line in str(e).strip().splitlines() if line.strip()]
+    return f"{type(e).__name__}: {lines[-1]}" if lines and not isinstance(e, ShadelabError) else \
+        (lines[0] if lines else type(e).__name__)
+
+
+def fit_pair(path: str, content_hash: str, spec: ModelSpec, options: dict, parent: dict | None = None,
+             threads: int | None = None) -> dict:
+    """Fit one (source, model) pair; a plain record, never an exception for bad data.
+
+    Runs in a Dask worker: sets the variant, sizes Dr.Jit's thread pool (``threads``),
+    reads the source from ``path`` (a shared file system for remote workers) after checking
+    that its content is ``content_hash``. ``parent``: the record of the pair this one nests
+    in (its fitted parameters start this fit). Returns the record with the fit's JSON, XML
+    and plot (PNG bytes) in it; the caller writes them.
+    """
+    record = {"source": _name(path), "path": path, "model": spec.label, "lobes": spec.lobes,
+              "hash": content_hash, "key": pair_key(content_hash, spec, options), "loss": float("nan"),
+              "seconds": 0.0, "loss_name": options["loss"], "samples": 0}
+    start = time.perf_counter()
+    try:
+        import shadelab
+        shadelab.set_variant("llvm_ad_rgb")
+        if threads:
+            import drjit as dr
+            dr.set_thread_count(int(threads))
+        from shadelab.fit import FitResult, bsdf_function, fit
+        from shadelab.fit.plots import plot_fit
+        from shadelab.fit.sources import content_hash as hash_of, load_source
+
+        if not os.path.isfile(path) or hash_of(path) != content_hash:
+            raise ShadelabError(f"{path}: not found on this worker or changed since the batch began; "
+                                "remote workers need the sources on a shared file system")
+        source = load_source(path, options["samples"], options["seed"])
+        start_from = None
+        if parent is not None and parent.get("status") == "ok":
+            start_from = FitResult.from_json(parent["json"])
+        result = fit(source.samples, spec.plugin, spec.lobes, options["matrix"], options["loss"],
+                     options["iterations"], options["restarts"], options["seed"],
+                     max_theta_deg=options["max_theta"], start=start_from)
+        png = io.BytesIO()
+        plot_fit(png, bsdf_function(result.bsdf()), source.reference, source.samples,
+                 f"{source.name}: {spec.label} ({options['loss']} loss {result.loss:.4g})")
+        record.update(loss=result.loss, seconds=result.seconds, samples=result.samples, status="ok", json=result.to_json(),
+                      xml=result.to_xml(), plot=png.getvalue().hex())
+    except Exception as e:                       # a pair's own failure is its record, not the batch's
+        record.update(status=f"error: {_one_line(e)}")
+    # seconds: the fit (its parent's included when computed here); task_seconds: all of it
+    # (source loading, the first fit's JIT compilation, the plot).
+    record["task_seconds"] = time.perf_counter() - start
+    return record
+
+
+def _name(path: str) -> str:
+    return os.path.splitext(os.path.basename(path))[0]
+
+
+# --------------------------------------------------------------------------- the client side
+
+def atomic_write(path: str, data: bytes | str) -> None:
+    """Write a file so that it is either absent or complete (a temporary file, then rename)."""
+    tmp = f"{path}.{os.getpid()}.tmp"
+    with open(tmp, "wb") as f:
+        f.write(data.encode() if isinstance(data, str) else data)
+    os.replace(tmp, path)
+
+
+class Store:
+    """OUTDIR: finished pairs (``pairs/<key>.json``), each fit's files (``fits/``), the tables."""
+
+    def __init__(self, outdir: str):
+        if os.path.exists(outdir) and not os.path.isdir(outdir):
+            raise ShadelabError(f"-o {outdir}: a batch writes a folder, and this is a file; give a folder")
+        parent = os.path.dirname(os.path.abspath(outdir))
+        if not os.path.isdir(parent):
+            raise ShadelabError(f"-o {outdir}: folder {parent} does not exist; create it first")
+        self.outdir = outdir
+        for sub in ("pairs", "fits"):
+            os.makedirs(os.path.join(outdir, sub), exist_ok=True)
+
+    def _pair_path(self, key):
+        return os.path.join(self.outdir, "pairs", f"{key}.json")
+
+    def load(self, key) -> dict | None:
+        try:
+            with open(self._pair_path(key)) as f:
+                return json.load(f)
+        except (OSError, ValueError):
+            return None
+
+    def save(self, record: dict) -> dict:
+        """Write a finished pair and its fit's files; returns the record as stored (no plot bytes)."""
+        stored = dict(record)
+        plot = stored.pop("plot", None)
+        stem = os.path.join("fits", f"{record['source']}_{record['model'].replace(':', '')}_{record['key'][:8]}")
+        if record["status"] == "ok":
+            atomic_write(os.path.join(self.outdir, stem + ".json"), record["json"])
+            atomic_write(os.path.join(self.outdir, stem + ".xml"), record["xml"])
+            atomic_write(os.path.join(self.outdir, stem + ".png"), bytes.fromhex(plot))
+            stored.update({"json_file": stem + ".json", "xml_file": stem + ".xml", "plot_file": stem + ".png"})
+        atomic_write(self._pair_path(record["key"]), json.dumps(stored))
+        return stored
+
+
+@dataclass
+class Pair:
+    path: str
+    hash: str
+    spec: ModelSpec
+    key: str
+
+
+def plan_pairs(paths: list[str], specs: list[ModelSpec], options: dict) -> list[Pair]:
+    from shadelab.fit.sources import content_hash
+    pairs = []
+    for path in paths:
+        digest = content_hash(path)
+        pairs += [Pair(os.path.abspath(path), digest, spec, pair_key(digest, spec, options)) for spec in specs]
+    return pairs
+
+
+def _client(workers: int | None, scheduler: str | None):
+    """(client, threads per worker, close): an existing cluster's client, or a LocalCluster's."""
+    from dask.distributed import Client, LocalCluster
+    if scheduler:
+        try:
+            client = Client(scheduler, timeout="20s")
+        except OSError as e:
+            raise ShadelabError(f"--scheduler {scheduler}: no Dask scheduler answers ({e}); start one with "
+                                "`dask scheduler` or check the address") from None
+        return client, None, client.close
+    cores = os.cpu_count() or 1
+    n = workers or cores
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                           silence_logs=logging.ERROR)
+    client = Client(cluster)
+
+    def close():
+        client.close()
+        cluster.close()
+    return client, max(1, cores // n), close
+
+
+def run_batch(paths: list[str], specs: list[ModelSpec], options: dict, outdir: str, workers=None,
+              scheduler=None, progress=True, echo=print) -> list[dict]:
+    """Fit every (source, model) pair not already in OUTDIR; write the tables; return the records."""
+    from dask.distributed import as_completed
+
+    store = Store(outdir)
+    pairs = plan_pairs(paths, specs, options)
+    records = {p.key: store.load(p.key) for p in pairs}
+    done = {k for k, r in records.items() if r is not None}
+    todo = [p for p in pairs if p.key not in done]
+    echo(f"{len(pairs)} pairs ({len(paths)} sources x {len(specs)} models): reused {len(done)} finished, "
+         f"{len(todo)} to fit")
+    start = time.perf_counter()
+    if todo:
+        client, threads, close = _client(workers, scheduler)
+        try:
+            futures, by_key = {}, {p.key: p for p in pairs}
+            # Parents first: a child's parent is a future of this run, or a stored record.
+            for p in sorted(todo, key=lambda p: p.spec.lobes if p.spec.plugin == "lafortune" else 0):
+                parent = None
+                if p.spec.parent is not None:
+                    parent_key = pair_key(p.hash, p.spec.parent, options)
+                    parent = futures.get(parent_key, records.get(parent_key)) if parent_key in by_key else None
+                futures[p.key] = client.submit(fit_pair, p.path, p.hash, p.spec, options, parent, threads,
+                                               key=f"fit-{p.spec.label}-{p.key}", retries=RETRIES, pure=False)
+            bar = None
+            if progress:
+                from tqdm import tqdm
+                bar = tqdm(total=len(todo), desc="pairs", unit="pair")
+            for future in as_completed(list(futures.values())):
+                record = store.save(future.result())
+                records[record["key"]] = record
+                if bar is not None:
+                    bar.update(1)
+                    bar.set_postfix_str(f"{record['source']} {record['model']}: "
+                                        f"{record['loss']:.4g}" if record["status"] == "ok" else record["status"][:40])
+            if bar is not None:
+                bar.close()
+        finally:
+            close()
+    rows = [records[p.key] for p in pairs]
+    write_tables(store.outdir, rows, specs, time.perf_counter() - start)
+    return rows
+
+
+# --------------------------------------------------------------------------- tables and plot
+
+def write_tables(outdir: str, rows: list[dict], specs: list[ModelSpec], seconds: float) -> None:
+    """OUTDIR/results.csv (one row per pair), README.md (materials x models, best per material,
+    the ranking plot ranking.png)."""
+    out = io.StringIO()
+    writer = csv.DictWriter(out, fieldnames=CSV_COLUMNS, extrasaction="ignore", lineterminator="\n")
+    writer.writeheader()
+    for r in rows:
+        writer.writerow({**r, "loss": f"{r['loss']:.9g}", "seconds": f"{r['seconds']:.3f}",
+                         "task_seconds": f"{r.get('task_seconds', 0.0):.3f}",
+                         "json": r.get("json_file", ""), "xml": r.get("xml_file", ""), "plot": r.get("plot_file", "")})
+    atomic_write(os.path.join(outdir, "results.csv"), out.getvalue())
+    labels = [s.label for s in specs]
+    table = {}
+    for r in rows:
+        table.setdefault(r["source"], {})[r["model"]] = r
+    ok = {m: {k: r["loss"] for k, r in row.items() if r["status"] == "ok"} for m, row in table.items()}
+    has_plot = any(ok.values())
+    if has_plot:
+        _ranking_plot(os.path.join(outdir, "ranking.png"), ok, labels, rows[0]["loss_name"] if rows else "log")
+    md = ["# Fits", "", f"{len(rows)} pairs, {len(table)} sources x {len(labels)} models; "
+          f"{rows[0]['loss_name'] if rows else 'log'} loss (lower is better), the best per material in bold. "
+          f"This run: {seconds:.1f} s. Every pair: `results.csv`; its JSON, XML and plot: `fits/`.", "",
+          "| material | " + " | ".join(labels) + " | best |", "|---" * (len(labels) + 2) + "|"]
+    for material, row in table.items():
+        best = min(ok[material], key=ok[material].get) if ok[material] else None
+        cells = []
+        for label in labels:
+            r = row.get(label)
+            if r is None:
+                cells.append("")
+            elif r["status"] != "ok":
+                cells.append(r["status"].replace("|", "/"))
+            else:
+                cells.append(f"**{r['loss']:.4g}**" if label == best else f"{r['loss']:.4g}")
+        md.append(f"| {material} | " + " | ".join(cells) + f" | {best or 'none'} |")
+    if has_plot:
+        md += ["", "Materials sorted by the loss of their best model, one line per model (after Ngan et al. "
+               "2005, figure 7):", "", "![ranking](ranking.png)"]
+    atomic_write(os.path.join(outdir, "README.md"), "\n".join(md) + "\n")
+
+
+def _ranking_plot(path, losses, labels, loss_name):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    order = sorted((m for m in losses if losses[m]), key=lambda m: min(losses[m].values()))
+    fig, ax = plt.subplots(figsize=(max(5.0, 0.5 * len(order) + 3), 3.8))
+    for k, label in enumerate(labels):
+        x = [i for i, m in enumerate(order) if label in losses[m]]
+        ax.plot(x, [losses[order[i]][label] for i in x], marker="os^vD<>p"[k % 8], lw=1, ms=4, label=label)
+    ax.set(yscale="log", ylabel=f"{loss_name} loss", xticks=range(len(order)),
+           title="Fit error per material, sorted by the best model's")
+    ax.set_xticklabels(order, rotation=35, ha="right", fontsize=7)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    buffer = io.BytesIO()
+    fig.savefig(buffer, dpi=110)
+    plt.close(fig)
+    atomic_write(path, buffer.getvalue())
+
+
+# --------------------------------------------------------------------------- the command
+
+def wanted(args) -> bool:
+    """Whether ``shadelab fit`` runs a batch: several sources, a folder, --models, a cluster."""
+    return (len(args.source) > 1 or any(os.path.isdir(s) for s in args.source) or args.models is not None
+            or args.workers is not None or args.scheduler is not None)
+
+
+def run_command(args) -> int:
+    from shadelab.fit.sources import find_sources
+    if args.output == "fitted.json":
+        raise ShadelabError("a batch writes a folder: give it with -o OUTDIR")
+    if args.xml or args.plot:
+        raise ShadelabError("--xml and --plot name one fit's files; a batch writes every fit's under OUTDIR/fits")
+    specs = parse_models(args.models or (f"lafortune:{args.lobes}" if args.model == "lafortune" else args.model))
+    options = {"samples": args.samples, "seed": args.seed, "loss": args.loss, "matrix": args.matrix,
+               "iterations": args.iterations, "restarts": args.restarts, "max_theta": args.max_theta}
+    rows = run_batch(find_sources(args.source), specs, options, args.output, args.workers, args.scheduler,
+                     progress=not args.quiet)
+    failed = [r for r in rows if r["status"] != "ok"]
+    print(f"wrote {os.path.join(args.output, 'results.csv')} and README.md: {len(rows) - len(failed)} pairs fitted"
+          + (f", {len(failed)} failed (status in results.csv)" if failed else ""))
+    return 0
