@@ -90,7 +90,7 @@ def pair_key(content_hash: str, spec: ModelSpec, options: dict) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-def _one_line(e: BaseException) -> str:
+def one_line(e: BaseException) -> str:
     lines = [line for line in str(e).strip().splitlines() if line.strip()]
     return f"{type(e).__name__}: {lines[-1]}" if lines and not isinstance(e, ShadelabError) else \
         (lines[0] if lines else type(e).__name__)
@@ -136,7 +136,7 @@ def fit_pair(path: str, content_hash: str, spec: ModelSpec, options: dict, paren
         record.update(loss=result.loss, seconds=result.seconds, samples=result.samples, status="ok", json=result.to_json(),
                       xml=result.to_xml(), plot=png.getvalue().hex())
     except Exception as e:                       # a pair's own failure is its record, not the batch's
-        record.update(status=f"error: {_one_line(e)}")
+        record.update(status=f"error: {one_line(e)}")
     # seconds: the fit (its parent's included when computed here); task_seconds: all of it
     # (source loading, the first fit's JIT compilation, the plot).
     record["task_seconds"] = time.perf_counter() - start
@@ -211,7 +211,7 @@ def plan_pairs(paths: list[str], specs: list[ModelSpec], options: dict) -> list[
     return pairs
 
 
-def _client(workers: int | None, scheduler: str | None):
+def dask_client(workers: int | None, scheduler: str | None):
     """(client, threads per worker, close): an existing cluster's client, or a LocalCluster's."""
     from dask.distributed import Client, LocalCluster
     if scheduler:
@@ -247,7 +247,7 @@ def run_batch(paths: list[str], specs: list[ModelSpec], options: dict, outdir: s
          f"{len(todo)} to fit")
     start = time.perf_counter()
     if todo:
-        client, threads, close = _client(workers, scheduler)
+        client, threads, close = dask_client(workers, scheduler)
         try:
             futures, by_key = {}, {p.key: p for p in pairs}
             # Parents first: a child's parent is a future of this run, or a stored record.

@@ -27,6 +27,11 @@ def add_arguments(parser) -> None:
     parser.add_argument("--deferred", action="store_true",
                         help="deferred shading: a G-buffer pass, then local lighting per pixel; "
                              "also writes the G-buffer layers (OUT_gbuffer.exr and pictures)")
+    sweep = parser.add_argument_group("sweep (shadelab.sweep): every combination, on Dask, -o is a folder")
+    sweep.add_argument("--sweep", action="append", metavar="NAME=V1,V2,...",
+                       help="render each value of a scene parameter (as -D sets it); repeat to combine")
+    sweep.add_argument("--workers", type=positive_int, help="local Dask worker processes (default: the cores)")
+    sweep.add_argument("--scheduler", help="address of an existing Dask scheduler, e.g. tcp://host:8786")
 
 
 def default_output(scene_spec: str) -> str:
@@ -65,6 +70,9 @@ def _render_deferred(scene, stem, args):
 def run(args) -> int:
     defines = parse_defines(args.defines)
     resolution = parse_resolution(args.res)
+    if args.sweep:
+        from .. import sweep
+        return sweep.run_command(args, defines, resolution)
     stem = imageio.output_stem(args.output or default_output(args.scene))
     imageio.check_writable(stem)                  # fail before a long render, not after
     scene, variant, note = load_for_render(args, defines)

@@ -1,0 +1,60 @@
+"""`shadelab render SCENE --sweep NAME=V1,V2 ... -o OUTDIR`: every combination, a contact sheet, resumable."""
+import json
+import os
+
+import pytest
+
+from shadelab import cli, sweep
+from shadelab.errors import ShadelabError
+
+SCENE = """<scene version="3.0.0">
+    <default name="roughness" value="0.3"/>
+    <default name="metallic" value="0"/>
+    <integrator type="path"><integer name="max_depth" value="3"/></integrator>
+    <sensor type="perspective">
+        <float name="fov" value="30"/>
+        <transform name="to_world"><lookat origin="0, 0, 4" target="0, 0, 0" up="0, 1, 0"/></transform>
+        <film type="hdrfilm"><integer name="width" value="24"/><integer name="height" value="24"/></film>
+        <sampler type="independent"><integer name="sample_count" value="2"/></sampler>
+    </sensor>
+    <emitter type="directional"><vector name="direction" value="-1, -1, -1"/><rgb name="irradiance" value="3"/></emitter>
+    <shape type="sphere">
+        <bsdf type="disney">
+            <rgb name="base_color" value="0.8, 0.3, 0.1"/>
+            <float name="roughness" value="$roughness"/>
+            <float name="metallic" value="$metallic"/>
+        </bsdf>
+    </shape>
+</scene>
+"""
+
+
+def test_sweeps_parse_into_every_combination_first_fastest():
+    sweeps = sweep.parse_sweeps(["roughness=0.1,0.5", "metallic=0,1"])
+    assert sweep.combinations(sweeps) == [{"roughness": "0.1", "metallic": "0"}, {"roughness": "0.5", "metallic": "0"},
+                                          {"roughness": "0.1", "metallic": "1"}, {"roughness": "0.5", "metallic": "1"}]
+    for bad in (["roughness"], ["=1,2"], ["roughness="], ["a=1", "a=2"]):
+        with pytest.raises(ShadelabError):
+            sweep.parse_sweeps(bad)
+
+
+def test_sweep_renders_every_combination_and_resumes(tmp_path, capsys):
+    scene = tmp_path / "chart.xml"
+    scene.write_text(SCENE)
+    out = tmp_path / "chart"
+    command = ["render", str(scene), "--sweep", "roughness=0.1,0.8", "--sweep", "metallic=0,1", "-o", str(out),
+               "--workers", "1"]
+    assert cli.main(command) == 0
+    records = [json.loads((out / "combos" / n).read_text()) for n in os.listdir(out / "combos")]
+    assert len(records) == 4 and all(r["status"] == "ok" for r in records)
+    assert {tuple(sorted(r["sweep"].items())) for r in records} == {
+        (("metallic", m), ("roughness", r)) for m in ("0", "1") for r in ("0.1", "0.8")}
+    for r in records:
+        assert os.path.getsize(out / r["png"]) > 100
+    assert os.path.getsize(out / "sheet.png") > 1000
+    capsys.readouterr()
+    assert cli.main(command) == 0
+    assert "reused 4 rendered, 0 to render" in capsys.readouterr().out
+    # A bad sweep is one line, exit status 2.
+    assert cli.main(["render", str(scene), "--sweep", "roughness", "-o", str(out)]) == 2
+    assert len(capsys.readouterr().err.strip().splitlines()) == 1
