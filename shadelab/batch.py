@@ -262,8 +262,16 @@ def run_batch(paths: list[str], specs: list[ModelSpec], options: dict, outdir: s
             if progress:
                 from tqdm import tqdm
                 bar = tqdm(total=len(todo), desc="pairs", unit="pair")
+            pair_of = {f.key: by_key[k] for k, f in futures.items()}
             for future in as_completed(list(futures.values())):
-                record = store.save(future.result())
+                try:
+                    record = future.result()
+                except Exception as e:          # e.g. KilledWorker: its workers died RETRIES times
+                    p = pair_of[future.key]
+                    record = {"source": _name(p.path), "path": p.path, "model": p.spec.label, "lobes": p.spec.lobes,
+                              "hash": p.hash, "key": p.key, "loss": float("nan"), "seconds": 0.0,
+                              "loss_name": options["loss"], "samples": 0, "status": f"error: {one_line(e)}"}
+                record = store.save(record)
                 records[record["key"]] = record
                 if bar is not None:
                     bar.update(1)
@@ -271,6 +279,10 @@ def run_batch(paths: list[str], specs: list[ModelSpec], options: dict, outdir: s
                                         f"{record['loss']:.4g}" if record["status"] == "ok" else record["status"][:40])
             if bar is not None:
                 bar.close()
+        except KeyboardInterrupt:
+            saved = sum(1 for p in pairs if store.load(p.key) is not None)
+            echo(f"interrupted: {saved} of {len(pairs)} pairs are saved in {outdir}; the same command continues")
+            raise
         finally:
             close()
     rows = [records[p.key] for p in pairs]
