@@ -93,7 +93,9 @@ class Model:
         return None
 
     def embed(self, parent, theta, samples, residual):
-        """Starting points (raw vectors) made from the parent's fitted raw ``theta``.
+        """Starting points made from the parent's fitted raw ``theta``: groups (lists) of raw
+        vectors, the members of a group alternatives of one kind (a new lobe's shape at
+        several sizes), so that the fit can refine the best of distinct kinds.
 
         ``residual``: measured minus parent f on ``samples`` (N x 3), to size what is added.
         """
@@ -266,8 +268,8 @@ class Lafortune(Model):
             # Exactly the Phong fit: same k_d, the mirror axis, k_s with (p + 2) / (2 pi) folded in.
             p = parent.values(theta)
             ks = np.asarray(p["specular_reflectance"]) * lobes.phong_norm(p["exponent"])
-            return [np.array(list(theta[:3]) + self._lobe_block(np.log(np.maximum(ks, 1e-30)), PHONG_C,
-                                                                 math.log(p["exponent"])))]
+            return [[np.array(list(theta[:3]) + self._lobe_block(np.log(np.maximum(ks, 1e-30)), PHONG_C,
+                                                                  math.log(p["exponent"])))]]
         exponents = [lobe["exponent"] for lobe in parent.values(theta)["lobes"]]
         # The new lobe is sized by what the n-1 lobes leave unexplained (per channel), and
         # tried in several shapes: those of the data's usual features.
@@ -277,11 +279,11 @@ class Lafortune(Model):
                   ((1.0, 1.0, 1.0), 5.0),                   # retro-reflection
                   ((0.1, 0.1, 1.0), 5.0),                   # towards the normal
                   ((-1.0, -1.0, 0.3), 5.0)]                 # towards grazing (off-specular, sheen)
-        starts = [np.concatenate([theta, self._lobe_block(np.log(OFF_SCALE * peak), PHONG_C, math.log(max(exponents)))])]
+        groups = [[np.concatenate([theta, self._lobe_block(np.log(OFF_SCALE * peak), PHONG_C, math.log(max(exponents)))])]]
         for c, exponent in shapes:
-            for scale in NEW_LOBE_SCALES:
-                starts.append(np.concatenate([theta, self._lobe_block(np.log(scale * peak), c, math.log(exponent))]))
-        return starts
+            groups.append([np.concatenate([theta, self._lobe_block(np.log(scale * peak), c, math.log(exponent))])
+                           for scale in NEW_LOBE_SCALES])
+        return groups
 
     def channel_donors(self, theta):
         """For a diagonal C: three raw vectors, the j-th with every channel's lobes (k_s, C)

@@ -282,17 +282,20 @@ def fit(samples: BRDFSamples, model="lafortune", lobes=2, matrix="diagonal", los
 
 
 def _nested_starts(m, parent, start, objective):
-    """The parent's solution embedded in ``m``: candidates, best (lowest loss) first."""
+    """The parent's solution embedded in ``m``: the best candidate of each kind, best first."""
     theta = np.asarray(start.theta, dtype=np.float64)
     if len(theta) != len(parent.names):
         raise ShadelabError(f"the start given to a {m.label} fit is not a {parent.label} fit "
                             f"({len(theta)} parameters, expected {len(parent.names)})")
     s = objective.samples
     fitted = np.array(parent.evaluate(theta, mi.Vector3f(*s.wi.T), mi.Vector3f(*s.wo.T)), dtype=np.float64).T
-    candidates = m.embed(parent, theta, s, s.value - fitted)
-    losses = [objective.value(c) for c in candidates]
-    order = [k for k in np.argsort(losses) if np.isfinite(losses[k])]
-    return [candidates[k] for k in order]
+    best = []
+    for group in m.embed(parent, theta, s, s.value - fitted):
+        losses = [objective.value(c) for c in group]
+        k = int(np.argmin(losses))
+        if np.isfinite(losses[k]):
+            best.append((losses[k], group[k]))
+    return [c for _, c in sorted(best, key=lambda b: b[0])]
 
 
 def _share_channels(m, objective, best, refine_iterations):

@@ -89,7 +89,7 @@ def test_phong_maps_exactly_into_lafortune():
     samples = sample_bsdf(HARD["mirror_coat"], 4000, seed=1, max_theta_deg=80)
     phong = fit(samples, "phong", iterations=200, restarts=1)
     laf = make_model("lafortune", 1)
-    start = laf.embed(make_model("phong"), np.array(phong.theta), samples, None)[0]
+    start = laf.embed(make_model("phong"), np.array(phong.theta), samples, None)[0][0]
     lafortune = make_model("lafortune", 1)
     values = lafortune.values(start)
     lobe = values["lobes"][0]
