@@ -298,27 +298,26 @@ def _nested_starts(m, parent, start, objective):
     return [c for _, c in sorted(best, key=lambda b: b[0])]
 
 
-def _share_channels(m, objective, best, refine_iterations):
-    """Each channel takes the lobes of the channel that fits it best (its own included),
-    then LM on all samples; kept where the loss is lower (Lafortune.channel_donors)."""
+def _share_channels(m, objective, best):
+    """Each channel takes the lobes of the channel that fits it best (its own included;
+    Lafortune.channel_donors). The channels are independent problems given the exponents,
+    so the loss cannot rise; checked all the same. Returns (best, whether it changed)."""
     final, theta, history = best
     donors = m.channel_donors(theta)
+    if donors is None:
+        return best, False
     losses = np.array([objective.channel_losses(d) for d in donors])   # donor x channel
     choice = np.argmin(losses, axis=0)
     if np.all(choice == np.arange(3)):
-        return best
+        return best, False
     mixed = theta.copy()
     index = {n: k for k, n in enumerate(m.names)}
     for c, channel in enumerate("rgb"):
         for n, k in index.items():
             if n.endswith("." + channel) and n.startswith("lobe"):
                 mixed[k] = donors[choice[c]][k]
-    if refine_iterations > 0:
-        mixed, refined = levenberg_marquardt(objective, mixed, refine_iterations)
-    else:
-        refined = []
     loss = objective.value(mixed)
-    return (loss, mixed, history + refined) if np.isfinite(loss) and loss < final else best
+    return ((loss, mixed, history), True) if np.isfinite(loss) and loss <= final else (best, False)
 
 
 def _fit_from(m, objective, nested_starts, refined, fresh, loss, iterations, restarts, seed, lr, max_theta_deg,
@@ -373,15 +372,17 @@ def _fit_from(m, objective, nested_starts, refined, fresh, loss, iterations, res
             restart_losses.append(final)
             if np.isfinite(final) and (polish is None or final < polish[0]):
                 polish = (final, theta, history)
-        if polish is not None and screen is not objective and refine_iterations > 0:
+        mixed = False
+        if polish is not None:
+            # Before the polish, which then refines the channels' new lobes together.
+            polish, mixed = _share_channels(m, objective, polish)
+        if polish is not None and (screen is not objective or mixed) and refine_iterations > 0:
             final, theta, history = polish
             theta, refined = levenberg_marquardt(objective, theta, refine_iterations,
                                                  on_step=None if bar is None else _show(bar))
             polish = (objective.value(theta), theta, history + refined)
         if polish is not None and np.isfinite(polish[0]) and (best is None or polish[0] < best[0]):
             best = polish
-        if best is not None and m.channel_donors(best[1]) is not None:
-            best = _share_channels(m, objective, best, refine_iterations)
     finally:
         gc.enable()
         if bar is not None:
