@@ -227,6 +227,9 @@ NESTED_REFINED = 2
 # Samples on which each start is refined by LM before the best is polished on all samples:
 # a start's basin shows on a subset, and an LM step costs in proportion to the samples.
 SCREEN_SAMPLES = 1 << 14
+# Relative progress per LM step below which a start's refinement on the subset stops: the
+# subset ranks the starts, the polish on all samples (ftol 1e-7) converges the best one.
+SCREEN_FTOL = 1e-4
 
 
 def fit(samples: BRDFSamples, model="lafortune", lobes=2, matrix="diagonal", loss="log",
@@ -243,8 +246,9 @@ def fit(samples: BRDFSamples, model="lafortune", lobes=2, matrix="diagonal", los
     most the parent's: loss(Lafortune 1) <= loss(Phong), loss(Lafortune n) <= loss(n - 1).
     ``seconds`` includes the parent's fit.
 
-    Every start refined counts as one of the ``restarts``: a nested model's (at most
-    NESTED_REFINED candidates, best first), then fresh initialisations; the best is kept.
+    A nested model spends NESTED_REFINED of its ``restarts`` on nested candidates (the best
+    of each kind; fewer when it has fewer), the rest on fresh initialisations; a model
+    without parent, all of them. The best is kept.
     From a fresh one:
 
     1. Adam (Dr.Jit autodiff through the plugin's own math) for at most ``iterations``
@@ -274,9 +278,11 @@ def fit(samples: BRDFSamples, model="lafortune", lobes=2, matrix="diagonal", los
                     nested=True, **options)
     objective = Objective(m, samples, loss, max_theta_deg)
     nested_starts = [] if parent is None else _nested_starts(m, parent, start, objective)
-    # Every start refined counts as a restart: the nested ones first (at most NESTED_REFINED).
+    # A nested model spends NESTED_REFINED of its restarts on nested candidates (all of them
+    # when it has fewer candidates: they start where the parent ended, fresh ones by luck).
     refined = min(len(nested_starts), NESTED_REFINED, int(restarts))
-    result = _fit_from(m, objective, nested_starts, refined, int(restarts) - refined, **options)
+    fresh = max(int(restarts) - NESTED_REFINED, 0) if nested_starts else int(restarts)
+    result = _fit_from(m, objective, nested_starts, refined, fresh, **options)
     result.seconds = time.perf_counter() - start_time
     return result
 
@@ -366,6 +372,7 @@ def _fit_from(m, objective, nested_starts, refined, fresh, loss, iterations, res
                                            batch_size, batch_rng, bar)
             if refine_iterations > 0 and np.isfinite(objective.value(theta)):
                 theta, refined = levenberg_marquardt(screen, theta, refine_iterations,
+                                                     ftol=SCREEN_FTOL if screen is not objective else 1e-7,
                                                      on_step=None if bar is None else _show(bar))
                 history += refined
             final = objective.value(theta)
