@@ -17,8 +17,8 @@ HELP = "fit a BRDF model (lafortune, phong, blinnphong, disney) to MERL/RGL/samp
 
 def add_arguments(parser) -> None:
     parser.formatter_class = argparse.ArgumentDefaultsHelpFormatter   # every help shows its default
-    parser.add_argument("source", help="MERL .binary, RGL .bsdf, samples .npz/.csv, or a Mitsuba "
-                        "XML file holding one <bsdf>")
+    parser.add_argument("source", nargs="+", help="MERL .binary, RGL .bsdf, samples .npz/.csv, or a Mitsuba "
+                        "XML file holding one <bsdf>; several, or folders of them, fit a batch")
     parser.add_argument("--model", default="lafortune", choices=["lafortune", "phong", "blinnphong", "disney"],
                         help="the lighting model to fit")
     parser.add_argument("--lobes", type=bounded_int(1, MAX_LOBES), default=2,
@@ -39,6 +39,11 @@ def add_arguments(parser) -> None:
     parser.add_argument("--xml", help="also write the fitted <bsdf> element here (a folder: <source name>.xml)")
     parser.add_argument("--plot", help="also write measured-vs-fitted plots here (a folder: <source name>.png)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    batch = parser.add_argument_group("batch (several sources or --models; see shadelab.batch)")
+    batch.add_argument("--models", help="comma-separated, e.g. phong,blinnphong,lafortune:1,lafortune:2,disney; "
+                       "-o is then a folder")
+    batch.add_argument("--workers", type=positive_int, help="local Dask worker processes (default: the cores)")
+    batch.add_argument("--scheduler", help="address of an existing Dask scheduler, e.g. tcp://host:8786")
 
 
 def output_paths(args) -> dict[str, str | None]:
@@ -57,6 +62,10 @@ def _check_output(path):
 def run(args) -> int:
     if not 0 < args.max_theta <= 90:
         raise ShadelabError(f"--max-theta {args.max_theta}: give an angle in (0, 90] degrees")
+    from shadelab import batch
+    if batch.wanted(args):
+        return batch.run_command(args)
+    args.source = args.source[0]
     outputs = output_paths(args)
     for path in outputs.values():
         if path:
@@ -78,7 +87,7 @@ def run(args) -> int:
         written.append(outputs["xml"])
     if outputs["png"]:
         from shadelab.fit.plots import plot_fit
-        from shadelab.fit.samples import bsdf_function
+        from shadelab.fit import bsdf_function
         plot_fit(outputs["png"], bsdf_function(result.bsdf()), source.reference, source.samples,
                  f"{source.name}: {result.model} ({args.loss} loss {result.loss:.4g})")
         written.append(outputs["png"])

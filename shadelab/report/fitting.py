@@ -23,10 +23,10 @@ MODEL, LOBES = "lafortune", 1
 
 def _imports():
     try:
-        from shadelab.fit import models, optimize, samples
+        from shadelab.fit import bsdfs, models, optimize
     except ImportError as e:
         raise NotAvailable(f"shadelab.fit (issue 7) cannot be imported ({e})") from None
-    return models, optimize, samples
+    return models, optimize, bsdfs
 
 
 def scipy_fit(objective, theta0, max_nfev: int):
@@ -57,9 +57,9 @@ def run(ctx, section) -> None:
     samples = samples_mod.sample_bsdf({"type": "measured", "filename": path}, n, seed=0)
 
     # 1. Autodiff: full-batch Adam, so that every iteration's loss is the loss.
-    optimize.fit(samples, model=MODEL, lobes=LOBES, iterations=3, restarts=1,
+    optimize.fit(samples, model=MODEL, lobes=LOBES, iterations=3, restarts=1, nested=False,
                  batch_size=None)                                      # compile, untimed
-    adam = optimize.fit(samples, model=MODEL, lobes=LOBES, iterations=iterations, restarts=1,
+    adam = optimize.fit(samples, model=MODEL, lobes=LOBES, iterations=iterations, restarts=1, nested=False,
                         batch_size=None, seed=0)
     adam_loss = np.array(adam.history)
     adam_time = adam.seconds * np.arange(1, len(adam_loss) + 1) / len(adam_loss)
