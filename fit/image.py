@@ -23,6 +23,7 @@ from __future__ import annotations
 import gc
 import sys
 import time
+import warnings
 from dataclasses import dataclass, field
 
 import drjit as dr
@@ -272,26 +273,43 @@ def fit_image(scene, target, bsdf, model=None, params=None, lobes=2, spp=16, ite
     # released by the collector inside a recording abort the process (as in fit()).
     gc.collect()
     gc.disable()
+    frozen = frozen and not textured
     try:
-        for restart in range(int(restarts)):
+        restart = 0
+        while restart < int(restarts):
             values = problem.restart_values(restart, rng)
             opt = mi.ad.Adam(lr=lr)
             for p in problem.parameters:
                 opt[p.key] = p.latent(values[p.key])
             _set_learning_rates(opt, problem, lr)
             history = []
-            for it in range(int(iterations)):
-                seed_it = (seed * 7919 + restart) * 100_003 + it
-                value = step(opt, scenes, problem.scene_params, problem.targets, problem.masks,
-                             mi.UInt32(seed_it % 2 ** 31))
-                if (it + 1) % WINDOW == 0:
-                    _set_learning_rates(opt, problem, lr * decay ** ((it + 1) // WINDOW))
-                history.append(float(value.array[0]))
+            try:
+                for it in range(int(iterations)):
+                    seed_it = (seed * 7919 + restart) * 100_003 + it
+                    value = step(opt, scenes, problem.scene_params, problem.targets, problem.masks,
+                                 mi.UInt32(seed_it % 2 ** 31))
+                    if (it + 1) % WINDOW == 0:
+                        _set_learning_rates(opt, problem, lr * decay ** ((it + 1) // WINDOW))
+                    history.append(float(value.array[0]))
+                    if bar is not None:
+                        bar.update(1)
+                        bar.set_postfix(loss=f"{history[-1]:.4g}")
+                    if not np.isfinite(history[-1]):
+                        break
+            except RuntimeError as e:
+                # dr.freeze refuses a step that reads a Dr.Jit value made before its recording
+                # and not passed in (seen after other Mitsuba work in the same process, e.g.
+                # the explorer's): the freeze only saves time, so this restart starts again
+                # with the step traced anew.
+                if not frozen or "record()" not in str(e):
+                    raise
+                warnings.warn(f"fit_image: the frozen step could not be recorded ({str(e).splitlines()[0][:120]}); "
+                              "tracing each step instead (slower, same result)")
+                frozen = False
+                step = _step_function(problem, loss, integrator, int(spp), 0, False)
                 if bar is not None:
-                    bar.update(1)
-                    bar.set_postfix(loss=f"{history[-1]:.4g}")
-                if not np.isfinite(history[-1]):
-                    break
+                    bar.reset()
+                continue
             fitted = {k: dr.detach(v) for k, v in problem.values(opt).items()}
             problem.assign(fitted)
             with dr.suspend_grad():
@@ -299,6 +317,7 @@ def fit_image(scene, target, bsdf, model=None, params=None, lobes=2, spp=16, ite
             restart_losses.append(final)
             if np.isfinite(final) and (best is None or final < best[0]):
                 best = (final, {k: type(v)(v) for k, v in fitted.items()}, history)
+            restart += 1
     finally:
         gc.enable()
         if bar is not None:

@@ -115,7 +115,7 @@ def _scene_text(name, text, *args):
 
 def _fit(*args):
     def build(folder):
-        from shadelab.fit.samples import sample_bsdf
+        from shadelab.fit import sample_bsdf
         import mitsuba as mi
         source = folder / "m.npz"
         sample_bsdf(mi.load_dict({"type": "principled"}), 100).save(str(source))
@@ -421,7 +421,7 @@ def test_largest_seed_renders(tmp_path):
 
 
 def test_fit_folder_outputs_are_named_after_the_source_and_iterations_are_the_ones_run(tmp_path, capsys):
-    from shadelab.fit.samples import sample_bsdf
+    from shadelab.fit import sample_bsdf
     import mitsuba as mi
     source = tmp_path / "paint.npz"
     sample_bsdf(mi.load_dict({"type": "principled"}), 300).save(str(source))
@@ -433,7 +433,8 @@ def test_fit_folder_outputs_are_named_after_the_source_and_iterations_are_the_on
     assert (plots / "paint.png").read_bytes()[:4] == b"\x89PNG" and not (plots / ".png").exists()
     out = capsys.readouterr().out
     adam = int(out.split(" after ")[1].split()[0])
-    assert 1 <= adam <= 5 and "Adam iterations" in out
+    # The kept run may be a nested start refined by LM alone (0 Adam steps); never more than asked.
+    assert 0 <= adam <= 5 and "Adam iterations" in out
 
 
 def test_fit_help_shows_every_default(capsys):

@@ -16,7 +16,7 @@ import os
 from .. import imageio, memory, planner, render as pipeline, scenes, validate
 from ..errors import ShadelabError
 from ._common import (UINT32_MAX, activate, add_scene_arguments, bounded_int, parse_defines,
-                      parse_resolution, seed_int)
+                      parse_resolution, positive_int, seed_int)
 
 NAME = "render"
 HELP = "render a scene (XML, Python or shipped name) to EXR and PNG"
