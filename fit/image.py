@@ -21,7 +21,6 @@ render at 4 x ``spp`` with a fixed seed, is least wins. The step is recorded onc
 from __future__ import annotations
 
 import gc
-import sys
 import time
 import warnings
 from dataclasses import dataclass, field
@@ -94,10 +93,10 @@ def pixel_loss(name, image, target):
 
 def plugin_name(bsdf) -> str:
     """The XML type name of a loaded BSDF (a shadelab plugin or a Mitsuba built-in)."""
-    for module in list(sys.modules.values()):
-        for name, cls in (getattr(module, "PLUGINS", None) or {}).items():
-            if module.__name__.startswith("shadelab.plugins.bsdfs") and type(bsdf).__name__ == cls.__name__:
-                return name
+    from shadelab.plugins import type_of
+    name = type_of(bsdf)
+    if name is not None:
+        return name
     prefix = str(bsdf).split("[", 1)[0].strip()
     for name in ("diffuse", "principled", "roughconductor", "conductor", "roughplastic", "plastic",
                  "dielectric", "roughdielectric", "thindielectric", "principledthin"):
