@@ -1,5 +1,7 @@
-"""What every benchmark shares: its command line, the `name  ours  reference  ratio` lines,
-timing, and its results folder (plots and summary.md).
+"""What every benchmark shares: its command line, the `name  ours  reference  ratio` lines
+and its results folder (plots and summary.md). What they measure with is the library's:
+timing in shadelab.report.measure, errors in shadelab.metrics, data paths and the matpreview
+scene in shadelab.data, tone mapping in shadelab.imageio.
 
     from _common import Bench, best_times, plt   # benchmarks/ is on sys.path when run as a script
 
@@ -25,7 +27,6 @@ from shadelab.report.measure import best_times  # noqa: E402,F401  (re-exported:
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
-MATPREVIEW = os.path.join(ROOT, "..", "shared", "data", "scenes", "matpreview", "matpreview.xml")
 
 
 class Bench:
@@ -75,8 +76,3 @@ class Bench:
     def write_summary(self, markdown: str) -> None:
         with open(self.path("summary.md"), "w", encoding="utf-8") as f:
             f.write(markdown.rstrip("\n") + "\n")
-
-
-def rmse(image, reference) -> float:
-    import numpy as np
-    return float(np.sqrt(np.mean((np.asarray(image) - np.asarray(reference)) ** 2)))

@@ -16,11 +16,9 @@ from __future__ import annotations
 
 import contextlib
 import os
-import sys
 import tempfile
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from _common import Bench, best_times  # noqa: E402
+from _common import Bench, best_times   # benchmarks/ is on sys.path when run as a script
 
 from shadelab import assets, cli, imageio, memory  # noqa: E402
 from shadelab.commands import _common as common, render as render_command  # noqa: E402

@@ -16,9 +16,11 @@ import sys
 import numpy as np
 
 import shadelab
-from _common import MATPREVIEW, ROOT, Bench, best_times, plt, rmse   # benchmarks/ is on sys.path as a script
+from _common import Bench, best_times, plt   # benchmarks/ is on sys.path as a script
+from shadelab import data
+from shadelab.imageio import to_srgb8
+from shadelab.metrics import rmse
 
-sys.path.insert(0, os.path.join(ROOT, "tests"))
 
 # The five materials of the issue, in parameters both plugins understand.
 MATERIALS = {
@@ -34,38 +36,14 @@ MATERIALS = {
 
 
 def load_matpreview(bsdf, width, height, spp):
-    """The matpreview scene with its bsdf-matpreview replaced by ``bsdf`` (a plugin dict)."""
-    import mitsuba as mi
-    with open(MATPREVIEW) as f:
-        xml = f.read()
-    start = xml.index('<bsdf type="plastic" id="bsdf-matpreview">')
-    end = xml.index("</bsdf>", start) + len("</bsdf>")
-    xml = xml[:start] + _bsdf_xml(bsdf) + xml[end:]
-    resolver = mi.file_resolver()
-    scene_dir = os.path.dirname(os.path.abspath(MATPREVIEW))
-    if scene_dir not in [str(p) for p in resolver]:
-        resolver.prepend(scene_dir)   # the scene's envmap.exr and matpreview.serialized
-    return mi.load_string(xml, width=width, height=height, spp=spp, max_depth=6)
-
-
-def _bsdf_xml(params_dict):
-    body = []
-    for name, value in params_dict.items():
-        if name == "type":
-            continue
-        if name == "base_color":
-            body.append(f'<rgb name="base_color" value="{", ".join(map(str, value["value"]))}"/>')
-        elif isinstance(value, str):
-            body.append(f'<string name="{name}" value="{value}"/>')
-        else:
-            body.append(f'<float name="{name}" value="{value}"/>')
-    return f'<bsdf type="{params_dict["type"]}" id="bsdf-matpreview">{"".join(body)}</bsdf>'
+    """The matpreview scene with its material replaced by ``bsdf`` (a plugin dict)."""
+    return data.load_matpreview(bsdf, width=width, height=height, spp=spp, max_depth=6)[0]
 
 
 def main() -> int:
     bench = Bench("disney", __doc__, width=62)
     shadelab.set_variant("llvm_ad_rgb")
-    import disney_checks as dc
+    from shadelab import testing as dc
     from shadelab.report.measure import render
 
     md = ["# disney vs principled (Mitsuba 3.9.1)", ""]
@@ -80,9 +58,10 @@ def main() -> int:
         md.append(f"| {name} | {cases} | {worst:.1e} | {mean:.1e} |")
     md.append("")
 
-    if not os.path.exists(MATPREVIEW):
-        md += ["## Images", "", f"Not run: {MATPREVIEW} is absent (../shared/data is optional).", ""]
-        print(f"images: not run ({MATPREVIEW} absent)")
+    if data.shared_path(*data.MATPREVIEW) is None:
+        absent = os.path.join(data.SHARED_DATA, *data.MATPREVIEW)
+        md += ["## Images", "", f"Not run: {absent} is absent (../shared/data is optional).", ""]
+        print(f"images: not run ({absent} absent)")
         return _finish(bench, md)
 
     # 2. Image level: matpreview, disney vs principled against principled's own noise floor.
@@ -134,7 +113,7 @@ def _plot_images(bench, images):
         diff = np.clip(10 * np.abs(ours - ref).mean(axis=2), 0, 1)
         for ax, img, title in zip(row, (ref, ours, diff),
                                   ("principled", "disney", f"10x |diff|  (RMSE/floor {err / floor:.2f})")):
-            shown = img if img.ndim == 2 else np.clip(img[..., :3], 0, 1) ** (1 / 2.2)
+            shown = img if img.ndim == 2 else to_srgb8(img[..., :3])
             ax.imshow(shown, cmap="magma" if img.ndim == 2 else None, vmin=0, vmax=1)
             ax.set_title(f"{label}: {title}" if title != "disney" else title, fontsize=7)
             ax.axis("off")

@@ -22,8 +22,7 @@ import subprocess
 import sys
 import time
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from _common import ROOT, Bench  # noqa: E402
+from _common import ROOT, Bench   # benchmarks/ is on sys.path when run as a script
 
 MODEL = "disney"
 PARAM = "roughness"

@@ -10,22 +10,21 @@ from __future__ import annotations
 
 import csv
 import os
-import sys
 import warnings
 
 import numpy as np
 
 import shadelab
 from _common import ROOT, Bench, best_times, plt   # benchmarks/ is on sys.path when run as a script
+from shadelab.data import SHARED_DATA
 
-sys.path.insert(0, os.path.join(ROOT, "tests"))
 
 
 def main() -> int:
     bench = Bench("lights", __doc__, width=40)
     shadelab.set_variant("llvm_ad_rgb")
     import mitsuba as mi
-    from light_checks import ray_flux, small_scene
+    from shadelab.testing import ray_flux, small_scene
     from shadelab.plugins.emitters import cosspot, goniometric, ies
     from shadelab.report.measure import render
 
@@ -44,7 +43,7 @@ def main() -> int:
     # 2b. real and hand-made files from tests/data/ies: table flux against the published flux
     # (lumens, or lamp lumens x the LDT twin's light output ratio), and sample_ray's.
     data = os.path.join(ROOT, "tests", "data", "ies")
-    shared_ies = os.path.join(ROOT, "..", "shared", "data", "ies")   # the real files (README there)
+    shared_ies = os.path.join(SHARED_DATA, "ies")   # the real files (README there)
     with open(os.path.join(data, "published_flux.csv"), newline="") as f:
         published = list(csv.DictReader(f))
     for row in published:

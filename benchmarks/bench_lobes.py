@@ -18,13 +18,8 @@ benchmarks/results/lobes/ (or --out).
 """
 import os
 import re
-import sys
 
-import numpy as np
-
-from _common import MATPREVIEW, ROOT, Bench, best_times, plt, rmse   # benchmarks/ is on sys.path as a script
-
-sys.path.insert(0, os.path.join(ROOT, "scenes"))
+from _common import Bench, best_times, plt   # benchmarks/ is on sys.path as a script
 
 import shadelab  # noqa: E402
 
@@ -32,11 +27,14 @@ shadelab.set_variant("llvm_ad_rgb")
 
 import mitsuba as mi  # noqa: E402
 
-import lobes_cornell  # noqa: E402
+from shadelab.data import MATPREVIEW, SHARED_DATA, load_bsdf, load_matpreview, shared_path  # noqa: E402
+from shadelab.imageio import to_srgb8  # noqa: E402
+from shadelab.metrics import rmse  # noqa: E402
 from shadelab.plugins.bsdfs.blinnphong import BlinnPhongBSDF  # noqa: E402
 from shadelab.plugins.bsdfs.lafortune import LafortuneBSDF  # noqa: E402
 from shadelab.plugins.bsdfs.phong import PhongBSDF  # noqa: E402
 from shadelab.report.measure import render  # noqa: E402
+from shadelab.scenes import SCENES_DIR, load_python_module  # noqa: E402
 
 # (ours, closest built-in), as XML a user writes. roughplastic's Beckmann alpha matches a
 # Phong exponent p by the usual alpha = sqrt(2 / (p + 2)) (Walter et al. 2007).
@@ -82,27 +80,25 @@ def cosine_only_xml(xml):
     return re.sub(r'type="(\w+)"', r'type="\1_cosine"', xml, count=1)
 
 
+lobes_cornell = load_python_module(os.path.join(SCENES_DIR, "lobes_cornell.py"))
+
+
 # -- scenes ------------------------------------------------------------------------------
 
 def cornell(bsdf_xml, size):
-    bsdf = mi.load_string(bsdf_xml.replace("<bsdf ", '<bsdf version="3.0.0" ', 1))
-    return mi.load_dict(lobes_cornell.scene(width=size, height=size, material=bsdf))
+    return mi.load_dict(lobes_cornell.scene(width=size, height=size, material=load_bsdf(bsdf_xml)))
 
 
 def matpreview(bsdf_xml, size):
-    text = open(MATPREVIEW).read()
-    bsdf = bsdf_xml.replace("<bsdf ", '<bsdf id="bsdf-matpreview" ', 1)
-    text = re.sub(r'<bsdf type="\w+" id="bsdf-matpreview">.*?</bsdf>', bsdf, text, count=1, flags=re.S)
-    mi.file_resolver().prepend(os.path.dirname(MATPREVIEW))
-    return mi.load_string(text, width=str(size * 4 // 3), height=str(size), max_depth="6")
+    return load_matpreview(bsdf_xml, width=size * 4 // 3, height=size, max_depth=6)[0]
 
 
 def scenes(size):
     found = {"cornell": cornell}
-    if os.path.exists(MATPREVIEW):
+    if shared_path(*MATPREVIEW):
         found["matpreview"] = matpreview
     else:
-        print(f"# matpreview skipped: {os.path.abspath(MATPREVIEW)} not found")
+        print(f"# matpreview skipped: {os.path.join(SHARED_DATA, *MATPREVIEW)} not found")
     return found
 
 
@@ -111,10 +107,6 @@ def scenes(size):
 def seconds(scenes, spp, repeats):
     """Fastest render time of each scene (they take turns; see `best_times`)."""
     return best_times([lambda s=s: render(s, spp) for s in scenes], repeats)
-
-
-def tonemap(image):
-    return np.clip(image, 0, 1) ** (1 / 2.2)
 
 
 def main():
@@ -160,7 +152,7 @@ def write_plots(bench, time_ratios, rmse_ratios, crops):
     fig, axes = plt.subplots(len(crops), 3, figsize=(9, 3 * len(crops)), squeeze=False)
     for row, (name, images) in enumerate(crops.items()):
         for col, (image, label) in enumerate(zip(images, ("reference", "mixture sampling", "cosine-only"))):
-            axes[row, col].imshow(tonemap(image))
+            axes[row, col].imshow(to_srgb8(image))
             axes[row, col].set_title(f"{name}: {label}", fontsize=8)
             axes[row, col].axis("off")
     bench.savefig(fig, "equal_time.png", dpi=100)

@@ -4,12 +4,13 @@ The course's claim: deferred shading makes lighting cost independent of geometry
 because the lights are evaluated once per pixel instead of once per fragment drawn.
 
 A ray tracer has no overdraw of its own (a primary ray shades only its nearest hit), so the
-forward renderer measured here is a rasterizer's forward pass without early-z: every
+forward renderer measured here is a rasterizer's forward pass without early-z
+(``shadelab.deferred.render_forward``, the one definition the report uses too): every
 fragment along the primary ray, front to back through all layers, is shaded with all lights
 and the nearest one is kept. Low overdraw: one ground plane (1 fragment per pixel). High
 overdraw: 8 stacked screens facing the camera (8 fragments per pixel). Deferred shading
 traces the same rays, writes the G-buffer of the nearest hit (geometry pass) and lights it
-once (lighting pass). Both use shadelab's lighting code (plugins/integrators/_lighting.py),
+once (lighting pass). Both use shadelab's lighting code (plugins/integrators/lighting.py),
 shadows off, so they compute the same image; the benchmark checks that they do.
 
     .venv/bin/python benchmarks/bench_shading.py [--quick] [--out DIR]
@@ -50,41 +51,13 @@ def build_scene(n_lights, layers, size):
     return mi.load_dict(d)
 
 
-def forward(scene, layers):
-    """Rasterizer-style forward shading: shade every fragment on the ray, keep the nearest."""
-    import drjit as dr
-    import mitsuba as mi
-    from shadelab.deferred import primary_rays
-    from shadelab.plugins.integrators._lighting import shade_point
-    from shadelab.plugins.integrators.local import pixel_point
-
-    sensor = scene.sensors()[0]
-    ray, _ = primary_rays(sensor, 1, 0)
-    sampler = mi.load_dict({"type": "independent"})
-    sampler.seed(0, dr.width(ray.o))
-    image = dr.zeros(mi.Spectrum, dr.width(ray.o))
-    alive = mi.Bool(True)
-    for _ in range(layers):      # front to back; image keeps the first (nearest) fragment
-        pi = scene.ray_intersect_preliminary(ray, True, alive)
-        si = pi.compute_surface_interaction(ray, mi.RayFlags.All, alive)
-        hit = alive & si.is_valid()
-        point, scale = pixel_point(scene, si, pi, -ray.d, True, hit)
-        colour = shade_point(scene, sampler, point, si.bsdf(ray), None, False, False, scale, hit)
-        image = dr.select(hit & dr.all(image == 0), colour, image)
-        ray = si.spawn_ray(ray.d)
-        alive = hit
-    dr.eval(image)
-    dr.sync_thread()
-    return image
-
-
 def run(bench, size, repeats):
-    from shadelab.deferred import render_deferred
+    from shadelab.deferred import render_deferred, render_forward
     rows = []
     for overdraw, layers in OVERDRAW.items():
         for n in LIGHT_COUNTS:
             scene = build_scene(n, layers, size)
-            t_forward, = best_times([lambda: forward(scene, layers)], repeats)
+            t_forward, = best_times([lambda: render_forward(scene, layers)], repeats)
             passes = []
 
             def deferred_once():
@@ -97,7 +70,7 @@ def run(bench, size, repeats):
             # Deferred's time is that of its two passes (not the copy of the layers to numpy).
             best = min(passes[1:], key=lambda t: t["geometry"] + t["lighting"])
             t_deferred = best["geometry"] + best["lighting"]
-            image_f = np.array(forward(scene, layers)).T.reshape(size, size, 3)
+            image_f = np.array(render_forward(scene, layers)).T.reshape(size, size, 3)
             image_d = deferred_once()["image"]
             rows.append(dict(overdraw=overdraw, layers=layers, lights=n, forward=t_forward,
                              deferred=t_deferred, geometry=best["geometry"], lighting=best["lighting"],

@@ -16,6 +16,9 @@ no shadows, single-sided, no ambient.
 
     layers = render_deferred(scene, spp=1, seed=0)
     write_gbuffer("out/frame", layers)      # frame.exr/.png, frame_gbuffer.exr, layer pictures
+
+``render_forward`` is forward shading as a rasterizer does it, the baseline that the report
+and the benchmarks compare deferred shading to.
 """
 from __future__ import annotations
 
@@ -83,7 +86,7 @@ def geometry_pass(scene, sensor, spp=1, seed=0, normalize=True):
     import drjit as dr
     import mitsuba as mi
     from .plugins.integrators.fog import eye_space_depth
-    from .plugins.integrators._lighting import visible_emission
+    from .plugins.integrators.lighting import visible_emission
     from .plugins.integrators.local import pixel_point
 
     ray, shape_hw = primary_rays(sensor, spp, seed)
@@ -111,7 +114,7 @@ def lighting_pass(scene, sensor, gbuffer, seed=0, shadows=False, two_sided=False
     """Pass 2: the local lighting model per G-buffer entry, for all lights (Dr.Jit arrays)."""
     import drjit as dr
     import mitsuba as mi
-    from .plugins.integrators._lighting import make_point, shade_point
+    from .plugins.integrators.lighting import make_point, shade_point
 
     valid = gbuffer["valid"]
     p, n = mi.Point3f(gbuffer["position"]), mi.Normal3f(gbuffer["normal"])
@@ -180,6 +183,48 @@ def render_deferred(scene, spp: int = 1, seed: int = 0, timings: dict | None = N
         ("emission", gbuffer["emission"]), ("alpha", valid))}
     layers["material_id"] = _to_numpy(mi.Float(gbuffer["material_id"]), shape_hw, spp, reduce="first")
     return layers
+
+
+def render_forward(scene, fragments: int, seed: int = 0):
+    """Forward shading, the one definition the report and benchmarks/bench_shading.py time:
+    a rasterizer's forward pass without early-z, the baseline deferred shading is compared to.
+
+    Every fragment along each pixel's primary ray (pixel centres, 1 spp), front to back
+    through at most ``fragments`` surfaces, is shaded with every light by the same code as the
+    lighting pass, and the nearest one is kept, so the image equals deferred shading's. This
+    definition (peeling fragments off the ray in one kernel per layer), rather than one
+    ``local`` render per shape as a draw call, is the one chosen because it charges forward
+    shading for exactly the extra work overdraw causes, lights evaluated per fragment, and
+    nothing else: a render per shape adds Mitsuba's fixed per-render cost (film, kernel
+    launch), which grows with the number of shapes, not of lights or fragments. Pass the
+    scene's depth complexity as ``fragments`` (rays that leave the scene stop shading
+    early). Returns the image as an evaluated Dr.Jit spectrum, one entry per pixel.
+    """
+    import drjit as dr
+    import mitsuba as mi
+    from .plugins.integrators.lighting import shade_point
+    from .plugins.integrators.local import pixel_point
+
+    settings = _settings(scene)
+    normalize = settings.pop("normalize")
+    ray, _ = primary_rays(scene.sensors()[0], 1, seed)
+    sampler = mi.load_dict({"type": "independent"})
+    sampler.seed(seed, dr.width(ray.o))
+    image = dr.zeros(mi.Spectrum, dr.width(ray.o))
+    alive = mi.Bool(True)
+    for _ in range(fragments):      # front to back; image keeps the first (nearest) fragment
+        pi = scene.ray_intersect_preliminary(ray, True, alive)
+        si = pi.compute_surface_interaction(ray, mi.RayFlags.All, alive)
+        hit = alive & si.is_valid()
+        point, scale = pixel_point(scene, si, pi, -ray.d, normalize, hit)
+        colour = shade_point(scene, sampler, point, si.bsdf(ray), settings["ambient"],
+                             settings["shadows"], settings["two_sided"], scale, hit)
+        image = dr.select(hit & dr.all(image == 0), colour, image)
+        ray = si.spawn_ray(ray.d)
+        alive = hit
+    dr.eval(image)
+    dr.sync_thread()
+    return image
 
 
 def picture(name: str, layer: np.ndarray) -> np.ndarray:

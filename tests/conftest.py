@@ -5,17 +5,15 @@ afterwards. Tests run with a temporary working directory, because a failing
 ``mitsuba.chi2`` test writes ``chi2_data.py`` into it.
 """
 import os
-import sys
 
 import pytest
 
-sys.path.insert(0, os.path.dirname(__file__))   # lets tests import bsdf_checks
-
-import shadelab  # noqa: E402
+import shadelab
+from shadelab import data
+from shadelab.data import SHARED_DATA
 
 shadelab.set_variant("llvm_ad_rgb")
 
-SHARED_DATA = os.path.join(os.path.dirname(__file__), "..", "..", "shared", "data")
 
 
 @pytest.fixture(autouse=True)
@@ -53,7 +51,7 @@ def ies_path(name):
 
 def shared_path(*parts):
     """Path into ../shared/data, or skip the test with the reason when it is absent."""
-    path = os.path.abspath(os.path.join(SHARED_DATA, *parts))
-    if not os.path.exists(path):
-        pytest.skip(f"{path} not available (../shared/data is optional)")
+    path = data.shared_path(*parts)
+    if path is None:
+        pytest.skip(f"{os.path.join(SHARED_DATA, *parts)} is absent (../shared/data is optional)")
     return path

@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from bsdf_checks import eval_pairs, random_hemisphere, sample_weights
-from lobes_checks import blinnphong, render, tiny_scene
+from checks.bsdf import eval_pairs, random_hemisphere, sample_weights
+from checks.lobes import blinnphong, render, tiny_scene
 
 
 def _half_vectors(wi, wo):

@@ -8,7 +8,7 @@ from shadelab.errors import ShadelabError
 from shadelab.fit import BRDFSamples, bsdf_function, sample_bsdf
 from shadelab.fit.sources import bsdf_from_file, load_source
 
-from bsdf_checks import random_hemisphere
+from checks.bsdf import random_hemisphere
 from conftest import shared_path
 
 DIFFUSE = {"type": "diffuse", "reflectance": {"type": "rgb", "value": [0.2, 0.4, 0.6]}}

@@ -139,11 +139,7 @@ def test_every_shipped_scene_loads(info):
 
 def test_default_scene_renders_one_sphere_per_available_model(tmp_path):
     import shadelab.plugins
-    sys.path.insert(0, scenes.SCENES_DIR)
-    try:
-        mod = scenes.load_python_module(os.path.join(scenes.SCENES_DIR, "default.py"))
-    finally:
-        sys.path.pop(0)
+    mod = scenes.load_python_module(os.path.join(scenes.SCENES_DIR, "default.py"))
     labels = [label.split()[0] for label, _ in mod.available_materials()]
     for name in shadelab.plugins.registered("bsdfs"):
         assert name in labels, f"the default scene has no sphere for {name}"

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy import integrate
 
-from light_checks import (chi2_ray_directions, irradiance, ray_flux, render, sampled_rays,
+from checks.lights import (chi2_ray_directions, irradiance, ray_flux, render, sampled_rays,
                           small_scene)
 from shadelab.plugins.emitters import cosspot
 

@@ -5,7 +5,7 @@ import pytest
 
 from shadelab import deferred, meshes
 from shadelab.errors import ShadelabError
-from shading_checks import camera, diffuse, local, point_light, render, scene_dict
+from checks.shading import camera, diffuse, local, point_light, render, scene_dict
 
 
 def _scene(integrator, n_lights=5):

@@ -5,10 +5,10 @@ import mitsuba as mi
 import numpy as np
 import pytest
 
-import disney_checks as dc
-from bsdf_checks import (albedo, all_finite, direction, eval_pairs, make_si, random_hemisphere,
+from checks import disney as dc
+from checks.bsdf import (albedo, all_finite, direction, eval_pairs, make_si, random_hemisphere,
                          sample_weights)
-from lobes_checks import assert_sample_agrees_with_eval_pdf
+from checks.lobes import assert_sample_agrees_with_eval_pdf
 from shadelab.plugins.bsdfs import microfacet as mf
 from shadelab.plugins.bsdfs.disney_math import DEFAULTS, FRESNEL_MODES, SCALAR_PARAMS, disney_f
 

@@ -8,7 +8,7 @@ import mitsuba as mi
 import numpy as np
 import pytest
 
-from bsdf_checks import eval_pairs, make_si, random_hemisphere
+from checks.bsdf import eval_pairs, make_si, random_hemisphere
 
 ROOT = os.path.join(os.path.dirname(__file__), "..")
 SCRIPT = os.path.join(ROOT, "scenes", "textures", "make_disney_textures.py")

@@ -8,8 +8,8 @@ from shadelab.errors import ShadelabError
 from shadelab.fit import BRDFSamples, Objective, fit, sample_bsdf, bsdf_function
 from shadelab.fit.models import make_model
 
-from bsdf_checks import random_hemisphere
-from fit_checks import known_lafortune, model_samples, model_values
+from checks.bsdf import random_hemisphere
+from checks.fit import known_lafortune, model_samples, model_values
 
 ROUGHCONDUCTOR = {"type": "roughconductor", "alpha": 0.2, "material": "Au"}
 PRINCIPLED = {"type": "principled", "base_color": {"type": "rgb", "value": [0.7, 0.3, 0.2]},

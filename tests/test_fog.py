@@ -6,7 +6,7 @@ import pytest
 
 from shadelab import meshes
 from shadelab.plugins.integrators.fog import fog_exp, fog_exp2, fog_linear
-from shading_checks import camera, diffuse, local, point_light, render, scene_dict
+from checks.shading import camera, diffuse, local, point_light, render, scene_dict
 
 FOG = [0.7, 0.75, 0.8]
 

@@ -4,8 +4,8 @@ import mitsuba as mi
 import numpy as np
 import pytest
 
-from bsdf_checks import direction, eval_pairs, random_hemisphere
-from lobes_checks import lafortune, lobe, phong, phong_as_lafortune, rgb
+from checks.bsdf import direction, eval_pairs, random_hemisphere
+from checks.lobes import lafortune, lobe, phong, phong_as_lafortune, rgb
 
 
 @pytest.mark.parametrize("exponent", [0.0, 1.0, 30.0, 1000.0])

@@ -6,9 +6,9 @@ import mitsuba as mi
 import numpy as np
 import pytest
 
-from bsdf_checks import (albedo, all_finite, chi2_bsdf, direction, eval_pairs, make_si, random_hemisphere,
+from checks.bsdf import (albedo, all_finite, chi2_bsdf, direction, eval_pairs, make_si, random_hemisphere,
                          sample_weights)
-from lobes_checks import (ANGLES, EXPONENTS, assert_sample_agrees_with_eval_pdf, blinnphong, chi2_ires, grads_of,
+from checks.lobes import (ANGLES, EXPONENTS, assert_sample_agrees_with_eval_pdf, blinnphong, chi2_ires, grads_of,
                           hard_directions, lafortune,
                           lobe, phong, render, rgb, tiny_scene)
 

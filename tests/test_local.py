@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from shadelab import meshes
-from shading_checks import (camera, diffuse, lambert, local, pixel_hits, point_light, render,
+from checks.shading import (camera, diffuse, lambert, local, pixel_hits, point_light, render,
                             scene_dict, tilted_patch)
 
 LIGHT = (0.8, -0.6, 1.8)

@@ -6,7 +6,7 @@ from shadelab.errors import ShadelabError
 from shadelab.fit import bsdf_function, load_merl, write_merl
 from shadelab.fit.merl import COUNT, bin_centres, bin_index, dirs_from_half_diff, half_diff_from_dirs
 
-from bsdf_checks import random_hemisphere
+from checks.bsdf import random_hemisphere
 
 PRINCIPLED = {"type": "principled", "base_color": {"type": "rgb", "value": [0.7, 0.3, 0.2]},
               "roughness": 0.3}

@@ -4,8 +4,8 @@ import mitsuba as mi
 import numpy as np
 import pytest
 
-from bsdf_checks import eval_pairs, random_hemisphere
-from lobes_checks import phong, render, tiny_scene
+from checks.bsdf import eval_pairs, random_hemisphere
+from checks.lobes import phong, render, tiny_scene
 
 
 def _cornell(bsdf_of_reflectance):

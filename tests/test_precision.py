@@ -20,7 +20,7 @@ import mitsuba as mi
 import numpy as np
 import pytest
 
-import disney_checks as dc
+from checks import disney as dc
 from shadelab.plugins.bsdfs import disney_math, lobes
 from shadelab.plugins.bsdfs import microfacet as mf
 from shadelab.plugins.bsdfs.numerics import half_vector_up

@@ -13,7 +13,7 @@ import pytest
 from shadelab import cli
 from shadelab.report import REQUIRED, SECTIONS, Context, Section, fmt
 from shadelab.report import spectral
-from shadelab.report.measure import relative_mae, relative_rmse
+from shadelab.metrics import relative_mae, relative_rmse
 
 pytestmark = pytest.mark.slow
 

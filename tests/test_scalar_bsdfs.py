@@ -13,7 +13,7 @@ import pytest
 import drjit as dr
 import mitsuba as mi
 
-from bsdf_checks import random_hemisphere
+from checks.bsdf import random_hemisphere
 from shadelab import scenes
 
 # float32 in both variants, but scalar_rgb computes the Python-level arithmetic on

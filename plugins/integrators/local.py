@@ -9,7 +9,7 @@ import drjit as dr
 import mitsuba as mi
 
 from shadelab.plugins.params import Reader, declarations, find
-from shadelab.plugins.integrators._lighting import make_point, shade_point, shading_frame, visible_emission
+from shadelab.plugins.integrators.lighting import make_point, shade_point, shading_frame, visible_emission
 
 SHADING_MODES = find("local", "shading").choices
 
@@ -205,7 +205,7 @@ class LocalIntegrator(mi.SamplingIntegrator):
                 colour = self._shade(scene, sampler, point, bsdf, mi.Float(1.0), is_mesh)
             if self._has_non_mesh(scene):
                 point = mi.SurfaceInteraction3f(si)
-                not_mesh = dr.select(is_mesh, False, valid)     # not `~`: see _lighting
+                not_mesh = dr.select(is_mesh, False, valid)     # not `~`: see lighting.py
                 colour += self._shade(scene, sampler, point, bsdf, mi.Float(1.0), not_mesh)
             result += dr.select(valid, colour, 0.0)
 

@@ -7,16 +7,13 @@ converges, and the time axis what each costs per sample.
 """
 from __future__ import annotations
 
-import os
-
 import numpy as np
 
+from .. import data
 from . import NotAvailable, describe
 from .measure import Reference, error_at_time, label_axes, progressive
 
 TITLE = "Convergence: error vs time per BSDF"
-MATPREVIEW = os.path.join(os.path.dirname(__file__), "..", "..", "..", "shared", "data",
-                          "scenes", "matpreview", "matpreview.xml")
 
 # (label, shadelab BSDF, closest built-in label, built-in BSDF). Glossy parameters are
 # matched through the usual Phong-exponent / Beckmann-roughness relation alpha = sqrt(2 / (p + 2)).
@@ -41,19 +38,12 @@ PAIRS = [
 ]
 
 
-def matpreview_path() -> str:
-    path = os.path.abspath(MATPREVIEW)
-    if not os.path.exists(path):
-        raise NotAvailable(f"{path} is absent (../shared/data is optional)")
-    return path
-
-
 def load_matpreview(width: int, height: int):
     """The matpreview scene and its material shape, whose BSDF ``set_bsdf`` swaps."""
-    import mitsuba as mi
-    scene = mi.load_file(matpreview_path(), width=width, height=height)
-    shape = next(s for s in scene.shapes() if s.id() == "shape-matpreview-exterior")
-    return scene, shape
+    if data.shared_path(*data.MATPREVIEW) is None:
+        raise NotAvailable(f"{data.SHARED_DATA}/{'/'.join(data.MATPREVIEW)} is absent "
+                           "(../shared/data is optional)")
+    return data.load_matpreview(width=width, height=height)
 
 
 def materials() -> list[tuple[str, dict]]:

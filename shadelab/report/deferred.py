@@ -8,12 +8,13 @@ no longer depends on the geometry, because the lights are evaluated once per pix
 of once per fragment drawn.
 
 A ray tracer has no overdraw of its own (a primary ray shades only its nearest hit), so the
-low-overdraw rows are the scene rendered once. High overdraw: the patch is stacked
-``LAYERS`` times, each copy a little below the last, and the forward renderer is a
-rasterizer without early-z: one draw call per shape, each shading every fragment it covers
-with every light (a ``local`` render of that shape alone), its time the sum over the draw
-calls. Deferred shading renders the whole stack: the geometry pass keeps the nearest hit,
-the lighting pass lights it once.
+forward renderer is a rasterizer's forward pass without early-z,
+``shadelab.deferred.render_forward`` (the definition benchmarks/bench_shading.py times too):
+every fragment along a pixel's ray is shaded with every light and the nearest is kept. Low
+overdraw: the patch once (with the sphere, at most 3 fragments per pixel); high overdraw:
+the patch stacked ``LAYERS`` times, each copy a little below the last. Deferred shading
+renders the same scene: the geometry pass keeps the nearest hit, the lighting pass lights
+it once.
 """
 from __future__ import annotations
 
@@ -57,7 +58,8 @@ def shapes(meshes, layers: int) -> list:
 def run(ctx, section) -> None:
     import matplotlib.pyplot as plt
     import mitsuba as mi
-    from .measure import label_axes, relative_rmse, render, timed_render
+    from ..metrics import relative_rmse
+    from .measure import best_times, label_axes, render
     deferred = require("shadelab.deferred")
     meshes = require("shadelab.meshes")
     size = ctx.size((96, 72), (320, 240))
@@ -69,16 +71,12 @@ def run(ctx, section) -> None:
     def scene(shape_list, n):
         return mi.load_dict(patch_scene(shape_list, lights_on_ring(n), size, local))
 
-    def forward_time(layers, n):
-        """One render of the scene (low), or the sum over one render per shape (high)."""
-        draws = [shapes(meshes, layers)] if layers == 1 else [[s] for s in shapes(meshes, layers)]
-        return sum(timed_render(scene(d, n), 1, repeats=repeats)[1] for d in draws)
-
     rows, points = [], []
     for name, layers in overdraw.items():
         for n in counts:
             full = scene(shapes(meshes, layers), n)
-            t_forward = forward_time(layers, n)
+            # Depth complexity: every patch, and the sphere's front and back faces.
+            (t_forward,) = best_times([lambda: deferred.render_forward(full, layers + 2)], repeats)
             deferred.render_deferred(full, spp=1)                       # compile, untimed
             passes = []
             for _ in range(repeats):

@@ -1,4 +1,5 @@
-"""Measuring renders for the report: wall time without kernel compilation, and image error.
+"""Measuring renders for the report and the benchmarks: wall time without kernel compilation,
+references, error-vs-time curves (the error metrics themselves are in shadelab.metrics).
 
 Dr.Jit compiles a kernel the first time a scene is rendered with a given configuration and
 caches it; the report times the rendering itself, so every timed render is preceded by an
@@ -10,6 +11,9 @@ from __future__ import annotations
 import time
 
 import numpy as np
+
+from ..metrics import relative_rmse
+from ..render import pass_sizes
 
 
 def render(scene, spp: int, seed: int = 0, integrator=None) -> np.ndarray:
@@ -67,7 +71,7 @@ class Reference:
 
     def __init__(self, scene, spp: int, pass_spp: int = 256, seed: int = 1_000_000, integrator=None):
         half = max(1, spp // 2)
-        passes = [pass_spp] * (half // pass_spp) + ([half % pass_spp] if half % pass_spp else [])
+        passes = pass_sizes(half, pass_spp)
         a = sum(n * render(scene, n, seed + i, integrator) for i, n in enumerate(passes)) / half
         b = sum(n * render(scene, n, seed + 500_000 + i, integrator)
                 for i, n in enumerate(passes)) / half
@@ -76,39 +80,8 @@ class Reference:
         self.spp = 2 * half
 
     def error(self, img: np.ndarray, mask: np.ndarray | None = None) -> float:
-        """Relative RMSE (reference noise removed), see :func:`relative_rmse`."""
+        """Relative RMSE (reference noise removed), see :func:`shadelab.metrics.relative_rmse`."""
         return relative_rmse(img, self.image, self.noise_mse, mask)
-
-
-def relative_rmse(img: np.ndarray, ref: np.ndarray, noise_mse: float = 0.0,
-                  mask: np.ndarray | None = None) -> float:
-    """RMSE / mean of the reference, comparable across materials of different albedo.
-
-    ``noise_mse`` (per pixel, over the whole image) is the reference's own noise, subtracted.
-    With ``mask`` (H x W, the pixels the object covers) both the squared error and the
-    reference are averaged over the object's pixels instead of the whole frame: the error is
-    still summed over every pixel (a silhouette that moved counts), but an empty black
-    background no longer dilutes the mean, so 0.1 reads as 10% of the object's radiance
-    however small the object is in the frame.
-    """
-    pixels = img.shape[0] * img.shape[1]
-    per = max(float(np.count_nonzero(mask)), 1.0) if mask is not None else pixels
-    channels = img.size / pixels
-    sse = float(np.sum((img - ref) ** 2)) - noise_mse * img.size
-    rmse = np.sqrt(max(sse, 0.0) / (per * channels))
-    return float(rmse) / max(float(np.sum(np.abs(ref))) / (per * channels), 1e-12)
-
-
-def relative_mae(img: np.ndarray, ref: np.ndarray) -> float:
-    """Summed absolute error / summed reference radiance.
-
-    A ratio of sums, so an empty black background changes nothing, and unlike the RMSE it
-    is not dominated by a few highlight pixels: it reads as "off by this fraction of the
-    object's light" (0.05: 5%). Reference noise is not subtracted (there is no unbiased way
-    for absolute errors): meant for near noise-free renders such as local shading under
-    point lights.
-    """
-    return float(np.sum(np.abs(img - ref))) / max(float(np.sum(np.abs(ref))), 1e-12)
 
 
 def coverage(scene) -> np.ndarray:

@@ -62,7 +62,8 @@ def point_light(position, intensity: float) -> dict:
 def run(ctx, section) -> None:
     import matplotlib.pyplot as plt
     import mitsuba as mi
-    from .measure import Reference, coverage, label_axes, relative_mae, timed_render
+    from ..metrics import relative_mae
+    from .measure import Reference, coverage, label_axes, timed_render
     meshes = require("shadelab.meshes")
     size = ctx.size((96, 72), (256, 192))
     spp = ctx.size(4, 16)

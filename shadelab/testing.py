@@ -1,16 +1,107 @@
-"""The BSDF-level cross-check of ``disney`` against Mitsuba 3.9.1's ``principled``.
+"""Verification tools shared by the tests and the benchmarks (public, so that benchmarks/
+does not reach into tests/).
 
-Shared by tests/test_disney.py (which asserts the agreement) and benchmarks/bench_disney.py
-(which prints the per-lobe table for the README). Both plugins are evaluated on the same
-dense set of (wi, wo) pairs over the hemisphere; ``disney`` runs in its like-for-like
-configuration (fresnel = "dielectric"). Lobes are isolated by the parameters: a black base
-colour removes diffuse and sheen, specular = 0 removes the dielectric specular lobe.
+- BSDFs on arrays of local direction pairs: :func:`eval_pairs`, :func:`random_hemisphere`.
+- Lights: :func:`ray_flux` (pbrt-v4's lights_test: flux from sampled emission) and
+  :func:`small_scene` (a floor and a sphere lit by one light).
+- The BSDF-level cross-check of ``disney`` against Mitsuba 3.9.1's ``principled``
+  (:func:`lobe_table`), asserted by the disney tests and printed by benchmarks/bench_disney.py.
+  Both plugins are evaluated on the same dense set of (wi, wo) pairs over the hemisphere;
+  ``disney`` runs in its like-for-like configuration (fresnel = "dielectric"). Lobes are
+  isolated by the parameters: a black base colour removes diffuse and sheen, specular = 0
+  removes the dielectric specular lobe.
+
+Call after ``shadelab.set_variant``: everything here builds Mitsuba objects.
 """
+from __future__ import annotations
+
 import itertools
 
+import drjit as dr
+import mitsuba as mi
 import numpy as np
 
-from bsdf_checks import eval_pairs, random_hemisphere
+
+def load(obj):
+    """A plugin dict loaded, or an already loaded plugin as it is."""
+    return mi.load_dict(obj) if isinstance(obj, dict) else obj
+
+
+# -- BSDFs --------------------------------------------------------------------------------
+
+def make_si(wi):
+    """A SurfaceInteraction with local-frame incident direction(s) wi (n x 3 numpy or list)."""
+    wi = np.atleast_2d(np.asarray(wi, dtype=np.float64))
+    si = dr.zeros(mi.SurfaceInteraction3f, wi.shape[0])
+    si.wi = mi.Vector3f(wi[:, 0], wi[:, 1], wi[:, 2])
+    si.uv = mi.Point2f(0.5, 0.5)
+    si.n = mi.Normal3f(0, 0, 1)
+    si.sh_frame = mi.Frame3f(mi.Vector3f(0, 0, 1))
+    return si
+
+
+def eval_pairs(bsdf, wi, wo):
+    """eval (f cos), pdf and eval_pdf of a BSDF on matching arrays of local directions.
+
+    Returns numpy arrays: value (n x channels), pdf (n), value2, pdf2 from eval_pdf.
+    """
+    bsdf = load(bsdf)
+    ctx = mi.BSDFContext()
+    si = make_si(wi)
+    wo = np.atleast_2d(np.asarray(wo, dtype=np.float64))
+    wo_v = mi.Vector3f(wo[:, 0], wo[:, 1], wo[:, 2])
+    value = bsdf.eval(ctx, si, wo_v)
+    pdf = bsdf.pdf(ctx, si, wo_v)
+    value2, pdf2 = bsdf.eval_pdf(ctx, si, wo_v)
+    return (np.array(value).T, np.array(pdf), np.array(value2).T, np.array(pdf2))
+
+
+def random_hemisphere(n, seed=0):
+    """n uniformly distributed unit directions on the upper hemisphere (numpy n x 3)."""
+    rng = np.random.default_rng(seed)
+    v = rng.normal(size=(n, 3))
+    v /= np.linalg.norm(v, axis=1, keepdims=True)
+    v[:, 2] = np.abs(v[:, 2])
+    return v
+
+
+# -- lights -------------------------------------------------------------------------------
+
+def ray_samples(n, seed):
+    u = np.random.default_rng(seed).random((5, n))
+    return mi.Float(u[0]), mi.Point2f(u[1], u[2]), mi.Point2f(u[3], u[4])
+
+
+def ray_flux(emitter, n=1 << 20, seed=0):
+    """Monte-Carlo flux from `sample_ray` weights (first channel): mean and std. error."""
+    emitter = load(emitter)
+    wavelength, pos, direction = ray_samples(n, seed)
+    _, weight = emitter.sample_ray(0.0, wavelength, pos, direction)
+    w = np.array(weight)[0]
+    return float(w.mean()), float(w.std() / np.sqrt(n))
+
+
+def small_scene(light, integrator="direct", size=32, max_depth=3):
+    """A floor and a sphere seen from above-front, lit by `light` only (test renders)."""
+    integ = {"type": integrator}
+    if integrator != "direct":
+        integ["max_depth"] = max_depth
+    return {
+        "type": "scene",
+        "integrator": integ,
+        "sensor": {"type": "perspective", "fov": 60,
+                   "to_world": mi.ScalarTransform4f().look_at(origin=[0, -3, 4], target=[0, 0, 0],
+                                                              up=[0, 0, 1]),
+                   "film": {"type": "hdrfilm", "width": size, "height": size,
+                            "rfilter": {"type": "box"}},
+                   "sampler": {"type": "independent"}},
+        "floor": {"type": "rectangle", "to_world": mi.ScalarTransform4f().scale(3),
+                  "bsdf": {"type": "diffuse"}},
+        "ball": {"type": "sphere", "center": [0, 0, 0.5], "radius": 0.5,
+                 "bsdf": {"type": "diffuse"}},
+        "light": light,
+    }
+# -- disney vs principled -----------------------------------------------------------------
 
 # Values below this (f cos, per channel) are "tiny": relative errors are not taken there.
 TINY = 1e-4
@@ -145,46 +236,3 @@ def lobe_table(n=20_000):
         e = np.concatenate(errors)
         rows.append((name, float(e.max()), float(e.mean()), len(errors)))
     return rows
-
-
-def disney_brdf_f64(p, wi, wo):
-    """Independent float64 transcription of disney.brdf (wdas/brdf), with Mitsuba's luminance:
-    its four lobes (diffuse with the subsurface blend, sheen, specular, clearcoat) for n x 3
-    arrays of unit wi (viewer) and wo (light), each n x 3 (per channel), without the cosine."""
-    def schlick(u):
-        return np.clip(1 - u, 0, 1) ** 5
-
-    def mix(a, b, t):
-        return a * (1 - t) + b * t
-
-    nl, nv = wo[:, 2:3], wi[:, 2:3]
-    h = (wi + wo) / np.linalg.norm(wi + wo, axis=1, keepdims=True)
-    ldoth = np.sum(wo * h, axis=1, keepdims=True)
-    cd = np.asarray(p["base_color"])
-    lum = cd @ [0.212671, 0.715160, 0.072169]
-    ctint = cd / lum if lum > 0 else np.ones(3)
-    cspec0 = mix(p["specular"] * 0.08 * mix(1, ctint, p["spec_tint"]), cd, p["metallic"])
-    fl, fv, fh = schlick(nl), schlick(nv), schlick(ldoth)
-    fd90 = 0.5 + 2 * ldoth ** 2 * p["roughness"]
-    fd = mix(1, fd90, fl) * mix(1, fd90, fv)
-    fss90 = ldoth ** 2 * p["roughness"]
-    ss = 1.25 * (mix(1, fss90, fl) * mix(1, fss90, fv) * (1 / (nl + nv) - 0.5) + 0.5)
-    aspect = np.sqrt(1 - 0.9 * p["anisotropic"])
-    ax = max(0.001, p["roughness"] ** 2 / aspect)
-    ay = max(0.001, p["roughness"] ** 2 * aspect)
-    ds = 1 / (np.pi * ax * ay * ((h[:, :1] / ax) ** 2 + (h[:, 1:2] / ay) ** 2 + h[:, 2:] ** 2) ** 2)
-
-    def g_aniso(v):
-        return 1 / (v[:, 2:] + np.sqrt((v[:, :1] * ax) ** 2 + (v[:, 1:2] * ay) ** 2 + v[:, 2:] ** 2))
-
-    gs = g_aniso(wo) * g_aniso(wi)
-    a = 0.1 * (1 - p["clearcoat_gloss"]) + 0.001 * p["clearcoat_gloss"]
-    dr_ = (a * a - 1) / (np.pi * np.log(a * a) * (1 + (a * a - 1) * h[:, 2:] ** 2))
-    gr = 1 / ((nl + np.sqrt(0.0625 + nl ** 2 - 0.0625 * nl ** 2))
-              * (nv + np.sqrt(0.0625 + nv ** 2 - 0.0625 * nv ** 2)))
-    sheen = fh * p["sheen"] * mix(1, ctint, p["sheen_tint"])
-    ones = np.ones((len(wi), 3))
-    return {"diffuse": (1 / np.pi) * mix(fd, ss, p["subsurface"]) * cd * (1 - p["metallic"]),
-            "sheen": sheen * (1 - p["metallic"]) * ones,
-            "specular": gs * mix(cspec0, 1, fh) * ds,
-            "clearcoat": 0.25 * p["clearcoat"] * gr * mix(0.04, 1, fh) * dr_ * ones}

@@ -8,9 +8,7 @@ import drjit as dr
 import mitsuba as mi
 import numpy as np
 
-
-def _load(bsdf):
-    return mi.load_dict(bsdf) if isinstance(bsdf, dict) else bsdf
+from shadelab.testing import eval_pairs, load as _load, make_si, random_hemisphere  # noqa: F401  (re-exported)
 
 
 def direction(theta_deg, phi_deg=0.0):
@@ -33,33 +31,6 @@ def chi2_bsdf(bsdf_dict, theta_deg, ires=10, sample_count=1_000_000, phi_deg=0.0
     return passed, test.messages
 
 
-def make_si(wi):
-    """A SurfaceInteraction with local-frame incident direction(s) wi (n x 3 numpy or list)."""
-    wi = np.atleast_2d(np.asarray(wi, dtype=np.float64))
-    si = dr.zeros(mi.SurfaceInteraction3f, wi.shape[0])
-    si.wi = mi.Vector3f(wi[:, 0], wi[:, 1], wi[:, 2])
-    si.uv = mi.Point2f(0.5, 0.5)
-    si.n = mi.Normal3f(0, 0, 1)
-    si.sh_frame = mi.Frame3f(mi.Vector3f(0, 0, 1))
-    return si
-
-
-def eval_pairs(bsdf, wi, wo):
-    """eval (f cos), pdf and eval_pdf of a BSDF on matching arrays of local directions.
-
-    Returns numpy arrays: value (n x channels), pdf (n), value2, pdf2 from eval_pdf.
-    """
-    bsdf = _load(bsdf)
-    ctx = mi.BSDFContext()
-    si = make_si(wi)
-    wo = np.atleast_2d(np.asarray(wo, dtype=np.float64))
-    wo_v = mi.Vector3f(wo[:, 0], wo[:, 1], wo[:, 2])
-    value = bsdf.eval(ctx, si, wo_v)
-    pdf = bsdf.pdf(ctx, si, wo_v)
-    value2, pdf2 = bsdf.eval_pdf(ctx, si, wo_v)
-    return (np.array(value).T, np.array(pdf), np.array(value2).T, np.array(pdf2))
-
-
 def sample_weights(bsdf, wi, n=200_000, seed=0):
     """Sampled directions, weights (n x channels) and pdfs for one incident direction."""
     bsdf = _load(bsdf)
@@ -75,15 +46,6 @@ def albedo(bsdf, theta_deg, n=200_000, seed=0):
     _, w, _ = sample_weights(bsdf, direction(theta_deg), n, seed)
     w = np.where(np.isfinite(w), w, np.inf)
     return w.mean(axis=0), w.std(axis=0) / np.sqrt(n)
-
-
-def random_hemisphere(n, seed=0):
-    """n uniformly distributed unit directions on the upper hemisphere (numpy n x 3)."""
-    rng = np.random.default_rng(seed)
-    v = rng.normal(size=(n, 3))
-    v /= np.linalg.norm(v, axis=1, keepdims=True)
-    v[:, 2] = np.abs(v[:, 2])
-    return v
 
 
 def all_finite(*arrays):

@@ -4,7 +4,7 @@ import drjit as dr
 import mitsuba as mi
 import numpy as np
 
-from bsdf_checks import direction, eval_pairs, sample_weights
+from checks.bsdf import direction, eval_pairs, sample_weights
 
 ANGLES = (0, 30, 60, 85)
 EXPONENTS = (1, 10, 100, 1000)

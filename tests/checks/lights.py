@@ -9,29 +9,13 @@ import drjit as dr
 import mitsuba as mi
 import numpy as np
 
-
-def _load(emitter):
-    return mi.load_dict(emitter) if isinstance(emitter, dict) else emitter
-
-
-def _ray_samples(n, seed):
-    u = np.random.default_rng(seed).random((5, n))
-    return mi.Float(u[0]), mi.Point2f(u[1], u[2]), mi.Point2f(u[3], u[4])
-
-
-def ray_flux(emitter, n=1 << 20, seed=0):
-    """Monte-Carlo flux from `sample_ray` weights (first channel): mean and std. error."""
-    emitter = _load(emitter)
-    wavelength, pos, direction = _ray_samples(n, seed)
-    _, weight = emitter.sample_ray(0.0, wavelength, pos, direction)
-    w = np.array(weight)[0]
-    return float(w.mean()), float(w.std() / np.sqrt(n))
+from shadelab.testing import ray_samples, load as _load, ray_flux, small_scene  # noqa: F401  (re-exported)
 
 
 def sampled_rays(emitter, n=1 << 16, seed=0):
     """Origins, directions (n x 3) and weights (n x channels) of `sample_ray`."""
     emitter = _load(emitter)
-    wavelength, pos, direction = _ray_samples(n, seed)
+    wavelength, pos, direction = ray_samples(n, seed)
     ray, weight = emitter.sample_ray(0.0, wavelength, pos, direction)
     return np.array(ray.o).T, np.array(ray.d).T, np.array(weight).T
 
@@ -69,25 +53,3 @@ def irradiance(emitter, points, wavelength=550.0):
 def render(scene, spp=16, seed=0):
     """Render a scene dict; returns the image as numpy (h x w x channels)."""
     return np.array(mi.render(mi.load_dict(scene), spp=spp, seed=seed))
-
-
-def small_scene(light, integrator="direct", size=32, max_depth=3):
-    """A floor and a sphere seen from above-front, lit by `light` only (test renders)."""
-    integ = {"type": integrator}
-    if integrator != "direct":
-        integ["max_depth"] = max_depth
-    return {
-        "type": "scene",
-        "integrator": integ,
-        "sensor": {"type": "perspective", "fov": 60,
-                   "to_world": mi.ScalarTransform4f().look_at(origin=[0, -3, 4], target=[0, 0, 0],
-                                                              up=[0, 0, 1]),
-                   "film": {"type": "hdrfilm", "width": size, "height": size,
-                            "rfilter": {"type": "box"}},
-                   "sampler": {"type": "independent"}},
-        "floor": {"type": "rectangle", "to_world": mi.ScalarTransform4f().scale(3),
-                  "bsdf": {"type": "diffuse"}},
-        "ball": {"type": "sphere", "center": [0, 0, 0.5], "radius": 0.5,
-                 "bsdf": {"type": "diffuse"}},
-        "light": light,
-    }
