@@ -22,7 +22,7 @@ from shadelab.imageio import to_srgb8
 from shadelab.metrics import rmse
 
 
-# The five materials of the issue, in parameters both plugins understand.
+# Five materials that exercise every lobe, in parameters both plugins understand.
 MATERIALS = {
     "plastic": dict(base_color=[0.8, 0.15, 0.1], roughness=0.2, specular=0.5),
     "rough gold": dict(base_color=[1.0, 0.71, 0.29], metallic=1.0, roughness=0.5),

@@ -136,7 +136,7 @@ def main():
         proc.send_signal(signal.SIGINT)
         proc.wait(timeout=60)
     med = {k: statistics.median(v) for k, v in lat.items()}
-    print("-- against the issue's targets (ratio = ours / target)")
+    print("-- against the explorer's latency targets (ratio = ours / target)")
     bench.line("slider -> slice redrawn, median ms", med["slice"], 100.0)
     bench.line("slider -> sphere 256^2 (4 spp), median ms", med["sphere"], 500.0)
     bench.line(f"server RSS after {updates} updates, MiB", final, warm,

@@ -199,7 +199,7 @@ def main() -> int:
         "Only scenes whose plan drops something are listed. Every ratio is planned / full (below "
         "1: the plan is faster). The rmse ratio compares planned vs full with the noise between "
         "two full renders: near or below 1 the reduction is within the noise (about 0.71 for a "
-        "noise-free planned render); tests/test_planner.py checks that per reduction. Time x "
+        "noise-free planned render); tests/planner/test_planner.py checks that per reduction. Time x "
         "variance is the cost at equal error.", "", *table, "",
         *[f"- {phrase(n, c)}." for n, c in rows], "",
         "![planned / full](ratios.png)", "", "Raw lines:", "", bench.raw_lines(), ""]))

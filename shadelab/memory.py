@@ -13,7 +13,7 @@ sample of one pass, with the sizes read off the code (no allocation is made to f
 - per sample of a pass: in llvm variants Mitsuba traces all width*height*spp samples of a
   pass as one wavefront, but its path loops run as one megakernel that keeps each sample's
   state in registers, so the peak does not grow with spp (measured: 2048x2048 at 1, 8 and 32
-  spp peak within 4 % of each other, tests/test_hostile_cli.py measures it again). The
+  spp peak within 4 % of each other, tests/cli/test_hostile_cli.py measures it again). The
   wavefront's size is bounded all the same: Dr.Jit indexes it with uint32, so a pass holds
   fewer than 2^32 samples, and a render with more is split into more passes.
 - deferred shading (shadelab.deferred) keeps every sample's G-buffer entry (position,

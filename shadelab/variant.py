@@ -49,8 +49,3 @@ def set_variant(variant: str | None = None) -> str:
     from . import plugins
     plugins.register_all()
     return chosen
-
-
-def active_variant() -> str | None:
-    import mitsuba as mi
-    return mi.variant()

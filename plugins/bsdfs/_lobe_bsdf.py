@@ -64,7 +64,8 @@ def channel_mean(value):
 
 
 def opaque(value):
-    """A literal parameter made opaque: else `x * self.p` resizes it in place (DESIGN)."""
+    """A literal parameter made opaque: a ``mi.Float`` attribute holding a literal is resized
+    in place by an expression such as ``x * self.p`` (Dr.Jit 1.5), which ``dr.make_opaque`` prevents."""
     dr.make_opaque(value)
     return value
 

@@ -12,7 +12,7 @@ and tests alike. Conventions: a direction below the surface gets D = 0 and G = 0
 division and ``pow`` is guarded, so hard cases (grazing angles, alpha -> 0) stay finite
 with finite gradients; every term is written without catastrophic cancellation in float32
 (sin^2 from h_x^2 + h_y^2, differences of nearly equal numbers rewritten as quotients), checked
-against float64 transcriptions in tests/test_precision.py. The half vector (``half_vector_up``)
+against float64 transcriptions in tests/bsdfs/test_precision.py. The half vector (``half_vector_up``)
 and the mirror direction (``reflect_about``) live in ``numerics``, shared with the Phong family.
 """
 import drjit as dr

@@ -2,7 +2,7 @@
 
 Shared by ``lobes`` (Phong family), ``microfacet`` and ``disney_math``; nothing here needs a
 Mitsuba plugin object. Every constant says why it has its value. Each function is written to
-avoid catastrophic cancellation in float32 (the precision tests in tests/test_precision.py
+avoid catastrophic cancellation in float32 (the precision tests in tests/bsdfs/test_precision.py
 compare them with float64 transcriptions of the papers' formulas):
 
 - 1 - cos(angle between a and b) is |a - b|^2 / 2, not 1 - a.b: near a = b the dot product

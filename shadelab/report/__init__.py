@@ -1,11 +1,11 @@
 """``shadelab report``: what accuracy costs in time, measured on this machine.
 
-Each section is a module of this package with ``TITLE`` and ``run(ctx) -> Section``: it
+Each section is a module of this package with ``TITLE`` and ``run(ctx, section)``: it
 renders or computes what it reports, writes its plots through ``ctx.plot`` and its tables
 through ``ctx.table`` (both stamped with the machine, variant, thread count and date), and
-names one headline figure. A section whose dependency (another issue's plugin, shared data)
-is missing raises :class:`NotAvailable`; the report then says so instead of inventing
-numbers. The runner writes ``README.md`` with every section and a closing note that quotes
+fills in the :class:`Section` it is given: its Markdown and one headline figure. A section
+whose data from outside the project (../shared/data) is missing raises
+:class:`NotAvailable`; the report then says so instead of inventing numbers. The runner writes ``README.md`` with every section and a closing note that quotes
 each headline.
 """
 from __future__ import annotations
@@ -26,11 +26,12 @@ from ..errors import ShadelabError
 # Report order; the keys are the module names in this package.
 SECTIONS = ("convergence", "spectral", "local_global", "shading", "fitting", "deferred", "planner",
             "image_fitting")
-REQUIRED = ("spectral",)      # depend on nothing but Mitsuba and colour-science
+# Sections that need nothing from outside the project (no ../shared/data): always measured.
+REQUIRED = ("spectral", "local_global", "shading", "deferred")
 
 
 class NotAvailable(Exception):
-    """A section cannot be measured here (missing plugin, module or data): the reason."""
+    """A section cannot be measured here (its data from outside the project is absent): the reason."""
 
 
 @dataclass

@@ -47,19 +47,14 @@ def load_matpreview(width: int, height: int):
 
 
 def materials() -> list[tuple[str, dict]]:
-    """Every model to measure, in order, built-ins once each; shadelab ones that exist."""
-    from shadelab.plugins import registered
-    present = set(registered("bsdfs"))
+    """Every model to measure, in order, each built-in once (after its first shadelab model)."""
     out, seen, builtin = [], set(), None
     for label, ours, builtin_label, builtin_dict in PAIRS:
         builtin = builtin_dict or builtin
-        if ours["type"] in present:
-            out.append((label, ours))
-            if builtin_label not in seen:
-                out.append((builtin_label, builtin))
-                seen.add(builtin_label)
-    if not out:
-        raise NotAvailable("no shadelab BSDF plugin (phong, blinnphong, lafortune, disney) is registered")
+        out.append((label, ours))
+        if builtin_label not in seen:
+            out.append((builtin_label, builtin))
+            seen.add(builtin_label)
     return out
 
 

@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import describe
-from .shading import material, patch_scene, point_light, require
+from .shading import material, patch_scene, point_light
 
 TITLE = "Forward vs deferred shading"
 LAYERS = 8
@@ -60,8 +60,7 @@ def run(ctx, section) -> None:
     import mitsuba as mi
     from ..metrics import relative_rmse
     from .measure import best_times, label_axes, render
-    deferred = require("shadelab.deferred")
-    meshes = require("shadelab.meshes")
+    from .. import deferred, meshes
     size = ctx.size((96, 72), (320, 240))
     counts = ctx.size((1, 8, 64), (1, 4, 16, 64, 256))
     overdraw = {"low": 1, "high": LAYERS}

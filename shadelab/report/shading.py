@@ -10,23 +10,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import NotAvailable, describe
+from . import describe
 
 TITLE = "Shading algorithms and tessellation"
 MODES = ("flat", "gouraud", "pixel")
-
-
-def require(module: str, integrator: str = "local"):
-    """Import a shadelab module and check the ``local`` integrator is registered."""
-    import importlib
-    from shadelab.plugins import registered
-    try:
-        mod = importlib.import_module(module)
-    except ImportError as e:
-        raise NotAvailable(f"{module} cannot be imported ({e})") from None
-    if integrator not in registered("integrators"):
-        raise NotAvailable(f"the '{integrator}' integrator (issue 6) is not registered")
-    return mod
 
 
 def material() -> dict:
@@ -64,7 +51,7 @@ def run(ctx, section) -> None:
     import mitsuba as mi
     from ..metrics import relative_mae
     from .measure import Reference, coverage, label_axes, timed_render
-    meshes = require("shadelab.meshes")
+    from .. import meshes
     size = ctx.size((96, 72), (256, 192))
     spp = ctx.size(4, 16)
     tessellations = ctx.size((1, 2, 3, 5, 10, 40), (1, 2, 3, 5, 10, 20, 40))

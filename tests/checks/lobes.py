@@ -1,5 +1,5 @@
 """Helpers for the lobe BSDF tests (phong, blinnphong, lafortune): model dicts, the hard
-cases, and small renders. The generic BSDF checks live in bsdf_checks.py."""
+cases, and small renders. The generic BSDF checks live in checks.bsdf.py."""
 import drjit as dr
 import mitsuba as mi
 import numpy as np

@@ -1,7 +1,7 @@
 """`shadelab report --quick`: every section has its table and plot, and every number is finite.
 
-Sections that measure other issues' work may be "not available" (their module or the shared
-data missing), but RGB vs spectral depends on nothing else and must always be there.
+Sections that need data from outside the project may be "not available" (../shared/data
+missing), but those in ``REQUIRED`` depend on nothing else and must always be there.
 """
 import math
 import os

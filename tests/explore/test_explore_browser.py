@@ -17,7 +17,8 @@ import mitsuba as mi
 import numpy as np
 import pytest
 
-REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+from checks import REPOSITORY as REPO
+
 FIT_JSON = os.path.join(REPO, "scenes", "materials", "rgl_golden_yellow_lafortune2.json")
 SCREENSHOT = os.path.join(REPO, "docs", "explore.png")
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")

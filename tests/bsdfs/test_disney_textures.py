@@ -8,9 +8,9 @@ import mitsuba as mi
 import numpy as np
 import pytest
 
+from checks import REPOSITORY as ROOT
 from checks.bsdf import eval_pairs, make_si, random_hemisphere
 
-ROOT = os.path.join(os.path.dirname(__file__), "..")
 SCRIPT = os.path.join(ROOT, "scenes", "textures", "make_disney_textures.py")
 
 

@@ -18,9 +18,10 @@ import time
 import numpy as np
 import pytest
 
+from checks import DATA
 from shadelab import cli, imageio, memory
 
-TINY = os.path.join(os.path.dirname(__file__), "data", "tiny.xml")
+TINY = os.path.join(DATA, "tiny.xml")
 QUICK_FIT = ["--samples", "200", "--iterations", "5", "--restarts", "1", "--quiet"]
 
 SENSOR = ('<sensor type="perspective"><film type="hdrfilm"><integer name="width" value="8"/>'

@@ -7,12 +7,12 @@ import os
 import numpy as np
 import pytest
 
+from checks import DATA, TESTS
 from conftest import shared_path
 from shadelab import cli, meshes, planner, scenes
 from shadelab.commands import plan as plan_command
 
-DATA = os.path.join(os.path.dirname(__file__), "data")
-GOLDEN = os.path.join(os.path.dirname(__file__), "golden", "plans")
+GOLDEN = os.path.join(TESTS, "golden", "plans")
 
 
 def data(name):

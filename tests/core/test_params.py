@@ -12,11 +12,11 @@ import mitsuba as mi
 import numpy as np
 import pytest
 
+from checks import REPOSITORY as ROOT
 import shadelab
 from shadelab import errors
 from shadelab.plugins import params
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PLUGINS = ("phong", "blinnphong", "lafortune", "disney", "cosspot", "goniometric", "local", "fog")
 LAFORTUNE_LOBE = ('<float name="lobe0_cx" value="-1"/><float name="lobe0_cy" value="-1"/>'
                   '<float name="lobe0_cz" value="1"/><float name="lobe0_exponent" value="20"/>')

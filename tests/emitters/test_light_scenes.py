@@ -6,9 +6,10 @@ import mitsuba as mi
 import numpy as np
 import pytest
 
+from checks import REPOSITORY
 from conftest import shared_path
 
-SCENES = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", "scenes"))
+SCENES = os.path.join(REPOSITORY, "scenes")
 LIGHT_SCENES = sorted(glob.glob(os.path.join(SCENES, "lights_*.xml")))
 SMALL = {"width": "48", "height": "32", "spp": "8"}
 

@@ -7,12 +7,13 @@ import mitsuba as mi
 import numpy as np
 import pytest
 
+from checks import DATA as TEST_DATA, REPOSITORY
 from conftest import ies_path
 from checks.lights import (chi2_ray_directions, irradiance, ray_flux, render, sampled_rays,
                           small_scene)
 from shadelab.plugins.emitters import goniometric, ies
 
-IES_DIR = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", "scenes", "ies"))
+IES_DIR = os.path.join(REPOSITORY, "scenes", "ies")
 FILES = ["downlight_axial", "batwing_quadrant", "wallwash_bilateral", "asymmetric_none"]
 
 
@@ -197,7 +198,7 @@ def test_bad_input_gives_clear_errors(props, message):
 
 # ---- real and hand-made files of tests/data/ies (see its README.md) -----------------------
 
-DATA = os.path.abspath(os.path.join(os.path.dirname(__file__), "data", "ies"))
+DATA = os.path.join(TEST_DATA, "ies")
 def published_flux():
     """tests/data/ies/published_flux.csv: (file, the flux its table must have, tolerance,
     where that number comes from); the benchmark prints the same rows."""

@@ -6,9 +6,10 @@ import sys
 import numpy as np
 import pytest
 
+from checks import DATA
 from shadelab import cli, imageio, scenes
 
-TINY = os.path.join(os.path.dirname(__file__), "data", "tiny.xml")
+TINY = os.path.join(DATA, "tiny.xml")
 
 
 def run_cli(*args):

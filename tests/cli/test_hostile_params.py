@@ -94,7 +94,7 @@ def cases():
     found = []
     for plugin in params.plugin_names():
         for param in params.declarations(plugin):
-            # An inline table's strings are checked by the IES parser (tests/test_ies.py).
+            # An inline table's strings are checked by the IES parser (tests/emitters/test_ies.py).
             if param.kind == "string" and not param.choices:
                 continue
             name = _concrete(param.name)

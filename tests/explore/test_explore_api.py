@@ -14,10 +14,10 @@ import mitsuba as mi
 import numpy as np
 import pytest
 
+from checks import REPOSITORY as REPO
 from shadelab import plugins
 from shadelab.explore import models, render
 
-REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 FIT_JSON = os.path.join(REPO, "scenes", "materials", "rgl_golden_yellow_lafortune2.json")
 FITTED = "fitted: rgl_golden_yellow_lafortune2"
 ANALYTIC = plugins.registered("bsdfs") + ["principled"]

@@ -6,12 +6,13 @@ import warnings
 import numpy as np
 import pytest
 
+from checks import DATA as TEST_DATA, REPOSITORY
 from conftest import ies_path
 from shadelab.errors import ShadelabError
 from shadelab.plugins.emitters import ies
 
-IES_DIR = os.path.join(os.path.dirname(__file__), "..", "scenes", "ies")
-DATA = os.path.join(os.path.dirname(__file__), "data", "ies")
+IES_DIR = os.path.join(REPOSITORY, "scenes", "ies")
+DATA = os.path.join(TEST_DATA, "ies")
 
 GOOD = """IESNA:LM-63-2002
 [TEST] unit test
