@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import describe
-from .shading import material, patch_scene, point_light
+from .scenes import material, patch_scene, point_light
 
 TITLE = "Forward vs deferred shading"
 LAYERS = 8

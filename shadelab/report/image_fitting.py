@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..metrics import rmse
 from . import describe
 
 TITLE = "Fitting from images: accuracy vs time"
@@ -62,7 +63,7 @@ class Study:
                            params=PARAMS, spp=spp, iterations=iterations)
         relit = self._render(self._scene({"type": "disney", **result.params}, light=self.relight,
                                          res=self.res), spp=256)[0]
-        novel_error = float(np.sqrt(np.mean((relit[self.mask] - self.novel[self.mask]) ** 2)))
+        novel_error = rmse(relit[self.mask], self.novel[self.mask])
         return parameter_error(result.params), novel_error, result.seconds
 
 

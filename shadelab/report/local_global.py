@@ -17,12 +17,9 @@ DEPTHS = (2, 3, 4, 5, 6, 8)
 
 
 def integrators() -> list[tuple[str, dict]]:
-    from shadelab.plugins import registered
-    out = [("direct (Mitsuba)", {"type": "direct"})]
-    if "local" in registered("integrators"):
-        out.append(("local (shadelab, pixel)", {"type": "local", "shading": "pixel"}))
-    out += [(f"path depth {d}", {"type": "path", "max_depth": d}) for d in DEPTHS]
-    return out
+    return [("direct (Mitsuba)", {"type": "direct"}),
+            ("local (shadelab, pixel)", {"type": "local", "shading": "pixel"}),
+            *[(f"path depth {d}", {"type": "path", "max_depth": d}) for d in DEPTHS]]
 
 
 def run(ctx, section) -> None:

@@ -11,39 +11,10 @@ from __future__ import annotations
 import numpy as np
 
 from . import describe
+from .scenes import material, patch_scene, point_light
 
 TITLE = "Shading algorithms and tessellation"
 MODES = ("flat", "gouraud", "pixel")
-
-
-def material() -> dict:
-    from shadelab.plugins import registered
-    if "phong" in registered("bsdfs"):
-        return {"type": "phong", "diffuse_reflectance": 0.4, "specular_reflectance": 0.3,
-                "exponent": 40.0}
-    return {"type": "roughplastic", "alpha": 0.2, "diffuse_reflectance": 0.4}
-
-
-def patch_scene(shapes: list, lights: list, size: tuple[int, int], integrator: dict) -> dict:
-    """A perspective view of the patch (and whatever shapes are given) with the lights."""
-    import mitsuba as mi
-    d = {"type": "scene", "integrator": integrator,
-         "sensor": {"type": "perspective", "fov": 40.0,
-                    "to_world": mi.ScalarTransform4f().look_at(origin=[0.0, -3.2, 3.2],
-                                                               target=[0, 0, 0.2], up=[0, 0, 1]),
-                    "film": {"type": "hdrfilm", "width": size[0], "height": size[1],
-                             "rfilter": {"type": "box"}},
-                    "sampler": {"type": "independent"}}}
-    for i, shape in enumerate(shapes):
-        d[f"shape{i}"] = shape
-    for i, light in enumerate(lights):
-        d[f"light{i}"] = light
-    return d
-
-
-def point_light(position, intensity: float) -> dict:
-    return {"type": "point", "position": list(position),
-            "intensity": {"type": "rgb", "value": intensity}}
 
 
 def run(ctx, section) -> None:

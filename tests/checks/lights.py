@@ -53,3 +53,15 @@ def irradiance(emitter, points, wavelength=550.0):
 def render(scene, spp=16, seed=0):
     """Render a scene dict; returns the image as numpy (h x w x channels)."""
     return np.array(mi.render(mi.load_dict(scene), spp=spp, seed=seed))
+
+
+# One light of each shadelab kind, for the scalar-variant tests of the emitters and integrators.
+SCALAR_LIGHTS = {
+    "cosspot": {"type": "cosspot", "exponent": 8.0, "cutoff_angle": 40.0,
+                "intensity": {"type": "rgb", "value": [3.0, 2.0, 1.0]},
+                "position": [0.2, -0.1, 1.5], "target": [0.0, 0.0, 0.0]},
+    "goniometric": {"type": "goniometric", "theta": "0 30 60 90", "phi": "0 90 180",
+                    "values": "100 80 40 0  100 60 30 0  100 90 70 0",
+                    "intensity": {"type": "rgb", "value": [1.0, 0.5, 0.25]},
+                    "position": [0.2, -0.1, 1.5], "target": [0.0, 0.3, 0.0]},
+}
