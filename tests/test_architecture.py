@@ -28,8 +28,9 @@ SCRIPT_FOLDERS = ("benchmarks", "scenes", "tests")
 LONG_MODULES: dict[str, str] = {}
 # sys.path edits that another branch removes.
 SYS_PATH_EXCEPTIONS = {
-    "benchmarks/bench_fit.py": "the fitter's benchmark is rewritten on branch fitbatch, "
-                               "which owns it (it imports scenes/ through sys.path)",
+    "benchmarks/bench_fit.py": "puts the repository root on sys.path before importing shadelab "
+                               "(the editable install makes that needless); the fitter's "
+                               "benchmark is being rewritten on branch fitbatch, which owns it",
 }
 # Import cycles that another branch removes: the set of modules of each cycle.
 CYCLE_EXCEPTIONS = {
