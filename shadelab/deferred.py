@@ -202,7 +202,7 @@ def render_forward(scene, fragments: int, seed: int = 0):
     """
     import drjit as dr
     import mitsuba as mi
-    from .plugins.integrators.lighting import shade_point
+    from .plugins.integrators.lighting import shade_point, visible_emission
     from .plugins.integrators.local import pixel_point
 
     settings = _settings(scene)
@@ -211,15 +211,20 @@ def render_forward(scene, fragments: int, seed: int = 0):
     sampler = mi.load_dict({"type": "independent"})
     sampler.seed(seed, dr.width(ray.o))
     image = dr.zeros(mi.Spectrum, dr.width(ray.o))
-    alive = mi.Bool(True)
-    for _ in range(fragments):      # front to back; image keeps the first (nearest) fragment
+    alive, shaded = mi.Bool(True), mi.Bool(False)
+    for layer in range(fragments):      # front to back
         pi = scene.ray_intersect_preliminary(ray, True, alive)
         si = pi.compute_surface_interaction(ray, mi.RayFlags.All, alive)
         hit = alive & si.is_valid()
+        if layer == 0:   # what the ray sees first: an area light, or the environment for a miss
+            image = visible_emission(scene, si, True)
         point, scale = pixel_point(scene, si, pi, -ray.d, normalize, hit)
         colour = shade_point(scene, sampler, point, si.bsdf(ray), settings["ambient"],
                              settings["shadows"], settings["two_sided"], scale, hit)
-        image = dr.select(hit & dr.all(image == 0), colour, image)
+        # The depth test after shading: the nearest fragment's colour is kept. Every layer's
+        # colour stays in the expression, so the kernel shades every fragment it peels.
+        image = dr.select(hit & ~shaded, image + colour, image)
+        shaded |= hit
         ray = si.spawn_ray(ray.d)
         alive = hit
     dr.eval(image)

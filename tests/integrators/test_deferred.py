@@ -85,3 +85,19 @@ def test_spectral_variant_is_a_one_line_error(variant):
     scene = mi.load_dict(scene_dict(local(), [meshes.quad_patch(1)], [point_light()]))
     with pytest.raises(ShadelabError, match="RGB variant"):
         deferred.render_deferred(scene)
+
+
+@pytest.mark.parametrize("params", [{}, {"two_sided": True, "ambient": {"type": "rgb", "value": 0.2}}],
+                         ids=["plain", "two_sided-ambient"])
+def test_forward_shading_shows_the_deferred_image_and_shades_every_fragment(params):
+    """render_forward (the report's and bench_shading's forward pass) keeps the nearest of
+    the fragments it shades, so its image is deferred shading's; one fragment fewer than the
+    depth complexity misses what lies behind nothing else."""
+    scene = _scene(local(shading="pixel", shadows=False, **params))
+    width, height = scene.sensors()[0].film().crop_size()
+    image = np.array(deferred.render_forward(scene, 4)).T.reshape(height, width, 3)
+    layers = deferred.render_deferred(scene, spp=1, seed=0)
+    assert image.max() > 0.1
+    np.testing.assert_allclose(image, layers["image"], atol=1e-4)
+    first = np.array(deferred.render_forward(scene, 1)).T.reshape(height, width, 3)
+    np.testing.assert_allclose(first, image, atol=1e-4)   # the nearest fragment comes first
