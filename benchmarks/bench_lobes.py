@@ -66,8 +66,8 @@ SAMPLED = ("phong", "blinnphong", "lafortune")
 def _cosine_only(cls):
     """The same model sampled by the cosine-weighted diffuse term alone (the baseline)."""
     class CosineOnly(cls):
-        def _weights(self, ctx, params, wi):
-            weights, sampling = cls._weights(self, ctx, params, wi)
+        def mixture_weights(self, ctx, params, wi):
+            weights, sampling = cls.mixture_weights(self, ctx, params, wi)
             return [mi.Float(1.0)] + [mi.Float(0.0)] * (len(weights) - 1), sampling
     return CosineOnly
 

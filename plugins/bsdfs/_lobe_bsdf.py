@@ -93,8 +93,12 @@ class LobeBSDF(mi.BSDF):
         self.m_flags = flags
 
     # -- the shared helper ------------------------------------------------------------
-    def _weights(self, ctx, params, wi):
-        """Mixture weights of the diffuse term and each lobe; disabled components get 0."""
+    def mixture_weights(self, ctx, params, wi):
+        """Mixture weights of the diffuse term and each lobe; disabled components get 0.
+
+        Public: the weights by which ``sample`` picks a term and ``pdf`` mixes them, which a
+        subclass may replace (benchmarks/bench_lobes.py samples by the diffuse term alone).
+        """
         diffuse_albedo, sampling = self._mixture(params, wi)
         albedos = [lobes.clamp_albedo_estimate(diffuse_albedo)] + \
                   [lobes.clamp_albedo_estimate(lobe.albedo) for lobe in sampling]
@@ -124,7 +128,7 @@ class LobeBSDF(mi.BSDF):
     def _setup(self, ctx, si, active):
         params = self._params(si, active)
         wi = lobes.safe_normalize(si.wi)
-        weights, sampling = self._weights(ctx, params, wi)
+        weights, sampling = self.mixture_weights(ctx, params, wi)
         return params, wi, weights, sampling
 
     # -- Mitsuba's interface ----------------------------------------------------------
