@@ -323,9 +323,7 @@ def test_uploaded_merl_table_is_measured_and_its_slice_is_the_lookup(client, tmp
 
 def test_rgl_measured_material_loads_and_exports(client):
     from conftest import shared_path
-    path = shared_path("rgl", "paper_white_rgb.bsdf")
-    if not os.path.exists(path):
-        pytest.skip("../shared/data/rgl is absent")
+    path = shared_path("rgl", "paper_white_rgb.bsdf")     # skips the test when it is absent
     with open(path, "rb") as f:
         entry = client.post("/api/sources?filename=paper_white_rgb.bsdf", content=f.read()).json()
     assert entry["renders"]
