@@ -129,6 +129,11 @@ class Explorer:
     def close(self):
         self.worker.shutdown()
         shutil.rmtree(self.upload_dir, ignore_errors=True)
+        # Release the loaded plugins and scenes: while they live, their variables are in
+        # Mitsuba's registry, and a dr.freeze recording later in the process (fit_image's
+        # Adam step) refuses variables it did not see created.
+        self.bsdfs = self.scenes = None
+        self.materials.clear()
 
 
 # --- request bodies (at module level, so that FastAPI resolves their annotations) ---------

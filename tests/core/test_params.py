@@ -17,7 +17,8 @@ import shadelab
 from shadelab import errors
 from shadelab.plugins import params
 
-PLUGINS = ("phong", "blinnphong", "lafortune", "disney", "cosspot", "goniometric", "local", "fog")
+# Not `PLUGINS`: a module with that name is a plugin registry (shadelab.plugins, fit.image scan for it).
+PLUGIN_NAMES = ("phong", "blinnphong", "lafortune", "disney", "cosspot", "goniometric", "local", "fog")
 LAFORTUNE_LOBE = ('<float name="lobe0_cx" value="-1"/><float name="lobe0_cy" value="-1"/>'
                   '<float name="lobe0_cz" value="1"/><float name="lobe0_exponent" value="20"/>')
 INLINE_TABLE = ('<string name="theta" value="0 45 90"/><string name="phi" value="0"/>'
@@ -27,8 +28,8 @@ INLINE_TABLE = ('<string name="theta" value="0 45 90"/><string name="phi" value=
 # -- the declarations ----------------------------------------------------------------------
 
 def test_every_plugin_declares_its_parameters():
-    assert set(PLUGINS) <= set(params.plugin_names())
-    for name in PLUGINS:
+    assert set(PLUGIN_NAMES) <= set(params.plugin_names())
+    for name in PLUGIN_NAMES:
         decls = params.declarations(name)
         assert decls and all(isinstance(p, params.Param) for p in decls)
         assert len({p.name for p in decls}) == len(decls)
@@ -367,7 +368,7 @@ def test_readme_tables_are_up_to_date():
 
 def test_readme_tables_list_every_parameter_with_its_range():
     tables = params.readme_tables()
-    for plugin in PLUGINS:
+    for plugin in PLUGIN_NAMES:
         assert f"**`{plugin}`**" in tables
         for p in params.declarations(plugin):
             row = next(line for line in tables.splitlines() if line.startswith(f"| `{p.name}` |")

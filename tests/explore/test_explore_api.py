@@ -3,6 +3,7 @@
 Values are checked against what the test computes itself from Mitsuba: a fresh
 ``mi.load_dict`` of the plugin and ``bsdf.eval`` / cos(theta_o), not the app's own code.
 """
+import gc
 import io
 import json
 import math
@@ -29,6 +30,7 @@ def client():
     from shadelab.explore.app import create_app
     with TestClient(create_app([FIT_JSON]), raise_server_exceptions=False) as c:
         yield c
+    gc.collect()    # the closed explorer's plugins and scenes, before the next module's tests
 
 
 @pytest.fixture(scope="module")
