@@ -64,7 +64,8 @@ def channel_mean(value):
 
 
 def opaque(value):
-    """A literal parameter made opaque: else `x * self.p` resizes it in place (DESIGN)."""
+    """A literal parameter made opaque: a ``mi.Float`` attribute holding a literal is resized
+    in place by an expression such as ``x * self.p`` (Dr.Jit 1.5), which ``dr.make_opaque`` prevents."""
     dr.make_opaque(value)
     return value
 
@@ -92,8 +93,12 @@ class LobeBSDF(mi.BSDF):
         self.m_flags = flags
 
     # -- the shared helper ------------------------------------------------------------
-    def _weights(self, ctx, params, wi):
-        """Mixture weights of the diffuse term and each lobe; disabled components get 0."""
+    def mixture_weights(self, ctx, params, wi):
+        """Mixture weights of the diffuse term and each lobe; disabled components get 0.
+
+        Public: the weights by which ``sample`` picks a term and ``pdf`` mixes them, which a
+        subclass may replace (benchmarks/bench_lobes.py samples by the diffuse term alone).
+        """
         diffuse_albedo, sampling = self._mixture(params, wi)
         albedos = [lobes.clamp_albedo_estimate(diffuse_albedo)] + \
                   [lobes.clamp_albedo_estimate(lobe.albedo) for lobe in sampling]
@@ -123,7 +128,7 @@ class LobeBSDF(mi.BSDF):
     def _setup(self, ctx, si, active):
         params = self._params(si, active)
         wi = lobes.safe_normalize(si.wi)
-        weights, sampling = self._weights(ctx, params, wi)
+        weights, sampling = self.mixture_weights(ctx, params, wi)
         return params, wi, weights, sampling
 
     # -- Mitsuba's interface ----------------------------------------------------------
