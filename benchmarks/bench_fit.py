@@ -22,8 +22,9 @@ import time
 import numpy as np
 
 from _common import ROOT, Bench, plt   # benchmarks/ is on sys.path when run as a script
+from shadelab.data import shared_path
 
-RGL = os.path.join(ROOT, "..", "shared", "data", "rgl")
+RGL = shared_path("rgl") or os.path.join(ROOT, "..", "shared", "data", "rgl")   # absent: skipped
 MODELS = [("phong", 1), ("blinnphong", 1), ("lafortune", 1), ("lafortune", 2), ("lafortune", 3), ("disney", 1)]
 # Largest problem (samples x lobes) the scipy baseline is run on.
 SCIPY_MAX = 2_000_000
@@ -162,7 +163,6 @@ def plots_and_summary(bench, name, rows, table, seconds, rgl_samples, default):
 
 def main():
     bench = Bench("fit", __doc__, quick_help="10^4 and 10^5 samples, 1 lobe; a short RGL table", width=62)
-    sys.path.insert(0, ROOT)
     import shadelab
     shadelab.set_variant("llvm_ad_rgb")
     start = time.perf_counter()

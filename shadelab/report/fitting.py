@@ -13,19 +13,16 @@ import time
 
 import numpy as np
 
+from ..data import shared_path
 from . import NotAvailable, describe
 
 TITLE = "BRDF fitting: autodiff vs least squares"
 MATERIAL = "vch_golden_yellow_rgb.bsdf"
-RGL = os.path.join(os.path.dirname(__file__), "..", "..", "..", "shared", "data", "rgl")
 MODEL, LOBES = "lafortune", 1
 
 
 def _imports():
-    try:
-        from shadelab.fit import bsdfs, models, optimize
-    except ImportError as e:
-        raise NotAvailable(f"shadelab.fit (issue 7) cannot be imported ({e})") from None
+    from shadelab.fit import bsdfs, models, optimize
     return models, optimize, bsdfs
 
 
@@ -49,9 +46,9 @@ def scipy_fit(objective, theta0, max_nfev: int):
 def run(ctx, section) -> None:
     import matplotlib.pyplot as plt
     models, optimize, samples_mod = _imports()
-    path = os.path.abspath(os.path.join(RGL, MATERIAL))
-    if not os.path.exists(path):
-        raise NotAvailable(f"{path} is absent (../shared/data is optional)")
+    path = shared_path("rgl", MATERIAL)
+    if path is None:
+        raise NotAvailable(f"../shared/data/rgl/{MATERIAL} is absent (../shared/data is optional)")
     n = ctx.size(20_000, 100_000)
     iterations = ctx.size(150, 600)
     samples = samples_mod.sample_bsdf({"type": "measured", "filename": path}, n, seed=0)

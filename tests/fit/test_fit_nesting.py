@@ -12,12 +12,13 @@ import os
 import numpy as np
 import pytest
 
+from shadelab.data import shared_path
 from shadelab.fit import bsdf_function, fit, sample_bsdf
 from shadelab.fit.models import make_model
 from shadelab.fit.sources import load_source
 
-RGL = os.path.join(os.path.dirname(__file__), "..", "..", "shared", "data", "rgl")
-RGL_FILES = sorted(glob.glob(os.path.join(RGL, "*.bsdf")))
+RGL = shared_path("rgl")
+RGL_FILES = sorted(glob.glob(os.path.join(RGL, "*.bsdf"))) if RGL else []
 SAMPLES = 10_000
 TOLERANCE = 1.01
 

@@ -14,7 +14,6 @@ that fixes it is merged.
 import ast
 import os
 
-import pytest
 
 from checks import REPOSITORY
 
@@ -26,18 +25,10 @@ SCRIPT_FOLDERS = ("benchmarks", "scenes", "tests")
 
 # Modules over MAX_LINES lines, with the reason each still is.
 LONG_MODULES: dict[str, str] = {}
-# sys.path edits that another branch removes.
-SYS_PATH_EXCEPTIONS = {
-    "benchmarks/bench_fit.py": "puts the repository root on sys.path before importing shadelab "
-                               "(the editable install makes that needless); the fitter's "
-                               "benchmark is being rewritten on branch fitbatch, which owns it",
-}
-# Import cycles that another branch removes: the set of modules of each cycle.
-CYCLE_EXCEPTIONS = {
-    frozenset({"shadelab.fit.merl", "shadelab.fit.samples", "shadelab.fit.sources"}):
-        "loading a BSDF from a file is split across fit/samples.py and fit/sources.py; "
-        "issue 17 part 4 (fit/ untangled) is done on another branch",
-}
+# sys.path edits, with the reason each still is (none).
+SYS_PATH_EXCEPTIONS: dict[str, str] = {}
+# Import cycles, the set of modules of each with the reason it still is (none).
+CYCLE_EXCEPTIONS: dict[frozenset, str] = {}
 
 
 def _python_files():
@@ -172,6 +163,6 @@ def test_the_fitter_imports_math_not_plugin_modules():
     assert not offenders, f"the fitter must import math modules, not plugin modules: {offenders}"
 
 
-@pytest.mark.parametrize("rel", sorted(SYS_PATH_EXCEPTIONS) + sorted(LONG_MODULES))
-def test_exceptions_name_real_files(rel):
-    assert rel in TREES, f"{rel} is listed as an exception but does not exist: remove it"
+def test_exceptions_name_real_files():
+    missing = [rel for rel in (*SYS_PATH_EXCEPTIONS, *LONG_MODULES) if rel not in TREES]
+    assert not missing, f"{missing} are listed as exceptions but do not exist: remove them"

@@ -20,7 +20,7 @@ from shadelab.errors import ShadelabError
 from shadelab.fit import sample_bsdf
 
 QUICK = ["--samples", "500", "--iterations", "60", "--restarts", "1", "--quiet"]
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+from checks import REPOSITORY as ROOT
 
 
 def _rgb(*v):
