@@ -23,34 +23,54 @@ from .optimize import DEFAULT_MAX_THETA_DEG, FitResult, Objective, initial_rng
 DIFF_STEP = 3e-4
 
 
+def least_squares_run(objective, theta0, method="lm", max_nfev=None, tol=1e-8):
+    """One ``scipy.optimize.least_squares`` run on the objective's residuals from ``theta0``.
+
+    Returns (solution, trace): ``trace`` is an (evaluations, 2) array of (seconds since the
+    start, loss) at every residual evaluation, the Jacobian's included. The one scipy
+    baseline of the benchmarks and the report: finite differences with DIFF_STEP, and a
+    non-finite residual (an overflowing lobe), which would stop MINPACK, made large instead.
+    """
+    try:
+        from scipy.optimize import least_squares
+    except ImportError:
+        raise ShadelabError("the scipy baseline needs scipy: pip install scipy") from None
+    trace, start = [], time.perf_counter()
+
+    def residuals(theta):
+        r = objective.residual_vector(theta)
+        trace.append((time.perf_counter() - start, float(r @ r)))
+        return np.nan_to_num(r, nan=1e3, posinf=1e3, neginf=-1e3)
+
+    solution = least_squares(residuals, theta0, method=method, jac="2-point", diff_step=DIFF_STEP,
+                             ftol=tol, xtol=tol, gtol=tol, max_nfev=max_nfev)
+    return solution, np.array(trace, dtype=np.float64).reshape(-1, 2)
+
+
+def improvements(losses) -> list[float]:
+    """The finite losses that improved on the best so far, in order (a FitResult history)."""
+    history = []
+    for value in losses:
+        if np.isfinite(value) and (not history or value < history[-1]):
+            history.append(float(value))
+    return history
+
+
 def fit_scipy(samples, model="lafortune", lobes=2, matrix="diagonal", loss="log", restarts=3, seed=0,
               method="lm", max_nfev=None, max_theta_deg=DEFAULT_MAX_THETA_DEG, tol=1e-8) -> FitResult:
     """Fit with ``scipy.optimize.least_squares`` (method "lm" or "trf"); keeps the best restart.
 
     ``history`` holds the loss at each residual evaluation that improved on the best so far.
     """
-    try:
-        from scipy.optimize import least_squares
-    except ImportError:
-        raise ShadelabError("the scipy baseline needs scipy: pip install scipy") from None
     m = make_model(model, lobes, matrix)
     objective = Objective(m, samples, loss, max_theta_deg)
     rng = initial_rng(seed)
     start = time.perf_counter()
     best, restart_losses, evaluations = None, [], 0
     for k in range(int(restarts)):
-        history = []
-
-        def residuals(theta):
-            r = objective.residual_vector(theta)
-            value = float(r @ r)
-            if np.isfinite(value) and (not history or value < history[-1]):
-                history.append(value)
-            # A non-finite residual (an overflowing lobe) would stop MINPACK; a large one steers away.
-            return np.nan_to_num(r, nan=1e3, posinf=1e3, neginf=-1e3)
-
-        solution = least_squares(residuals, m.initial(rng, k, objective.samples), method=method,
-                                 jac="2-point", diff_step=DIFF_STEP, ftol=tol, xtol=tol, gtol=tol, max_nfev=max_nfev)
+        solution, trace = least_squares_run(objective, m.initial(rng, k, objective.samples), method,
+                                            max_nfev, tol)
+        history = improvements(trace[:, 1])
         evaluations += solution.nfev
         final = objective.value(solution.x)
         restart_losses.append(final)

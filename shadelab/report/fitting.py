@@ -3,13 +3,12 @@
 One measured RGL material (../shared/data/rgl, loaded with Mitsuba's ``measured`` plugin)
 sampled into BRDF samples and fitted by a one-lobe Lafortune model with ``shadelab.fit``:
 once with its autodiff Adam optimiser, once by the classic route, scipy's
-``least_squares`` (trust-region reflective, finite-difference Jacobian) on the same
-residuals from the same initial parameters.
+``least_squares`` (Levenberg-Marquardt, MINPACK, finite-difference Jacobian) on the same
+residuals from the same initial parameters: ``shadelab.fit.baseline``, the baseline that
+``benchmarks/bench_fit.py`` measures too.
 """
 from __future__ import annotations
 
-import os
-import time
 
 import numpy as np
 
@@ -22,30 +21,13 @@ MODEL, LOBES = "lafortune", 1
 
 
 def _imports():
-    from shadelab.fit import bsdfs, models, optimize
-    return models, optimize, bsdfs
-
-
-def scipy_fit(objective, theta0, max_nfev: int):
-    """least_squares on the objective's residuals; (seconds, loss) at every evaluation."""
-    from scipy.optimize import least_squares
-    trace, start = [], time.perf_counter()
-
-    def residuals(theta):
-        r = objective.residual_vector(theta)
-        trace.append((time.perf_counter() - start, float(np.sum(r * r))))
-        return r
-
-    # The residuals are float32 (Dr.Jit kernels): scipy's default finite-difference step
-    # (~1e-8, for float64) would see no change and stop at once on a zero Jacobian;
-    # 1e-3, about sqrt(float32 epsilon) scaled, gives usable derivatives.
-    result = least_squares(residuals, theta0, method="trf", max_nfev=max_nfev, diff_step=1e-3)
-    return np.array(trace), result
+    from shadelab.fit import baseline, bsdfs, models, optimize
+    return models, optimize, bsdfs, baseline
 
 
 def run(ctx, section) -> None:
     import matplotlib.pyplot as plt
-    models, optimize, samples_mod = _imports()
+    models, optimize, samples_mod, baseline = _imports()
     path = shared_path("rgl", MATERIAL)
     if path is None:
         raise NotAvailable(f"../shared/data/rgl/{MATERIAL} is absent (../shared/data is optional)")
@@ -66,7 +48,7 @@ def run(ctx, section) -> None:
     objective = optimize.Objective(model, samples)
     theta0 = model.initial(np.random.default_rng(0), 0, objective.samples)
     evals = (len(theta0) + 1) * ctx.size(30, 100)
-    trace, result = scipy_fit(objective, theta0, evals)
+    result, trace = baseline.least_squares_run(objective, theta0, method="lm", max_nfev=evals)
     scipy_best = np.minimum.accumulate(trace[:, 1])
     scipy_iter = np.arange(1, len(trace) + 1) / (len(theta0) + 1)
 
@@ -90,7 +72,7 @@ def run(ctx, section) -> None:
     reach = lambda t, l, target: float(t[np.argmax(l <= target)]) if np.any(l <= target) else "never"  # noqa: E731
     rows = [["autodiff (Adam)", len(adam_loss), adam.seconds, adam.loss,
              reach(adam_time, adam_loss, scipy_final)],
-            ["scipy least_squares (TRF)", len(trace), t_scipy, scipy_final,
+            ["scipy least_squares (LM)", len(trace), t_scipy, scipy_final,
              reach(trace[:, 0], scipy_best, adam.loss)]]
     section.markdown = describe(
         __doc__,
