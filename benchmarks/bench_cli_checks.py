@@ -21,7 +21,7 @@ import tempfile
 from _common import Bench, best_times   # benchmarks/ is on sys.path when run as a script
 
 from shadelab import assets, cli, imageio, memory  # noqa: E402
-from shadelab.commands import _common as common, render as render_command  # noqa: E402
+from shadelab.commands import options as common, render as render_command  # noqa: E402
 
 
 @contextlib.contextmanager

@@ -7,7 +7,7 @@ import os
 
 from ..errors import ShadelabError
 from ..imageio import output_in_folder
-from ._common import bounded_int, positive_int, seed_int
+from .options import bounded_int, positive_int, seed_int
 
 MAX_LOBES = 8       # each Lafortune lobe adds 4-10 parameters; beyond 8 a fit runs for minutes
 

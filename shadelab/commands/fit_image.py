@@ -13,7 +13,7 @@ import json
 import os
 
 from ..errors import ShadelabError
-from ._common import parse_defines, positive_int
+from .options import parse_defines, positive_int
 from .fit import _check_output
 
 NAME = "fit-image"

@@ -13,7 +13,7 @@ import os
 
 from .. import planner, scenes
 from ..errors import ShadelabError
-from ._common import activate, add_scene_arguments, parse_defines
+from .options import activate, add_scene_arguments, parse_defines
 
 NAME = "plan"
 HELP = "show which effects a scene needs, what the render drops and what that saves"

@@ -15,7 +15,7 @@ import os
 
 from .. import imageio, memory, planner, render as pipeline, scenes, validate
 from ..errors import ShadelabError
-from ._common import (UINT32_MAX, activate, add_scene_arguments, bounded_int, parse_defines,
+from .options import (UINT32_MAX, activate, add_scene_arguments, bounded_int, parse_defines,
                       parse_resolution, positive_int, seed_int)
 
 NAME = "render"

@@ -9,7 +9,7 @@ HELP = "measure accuracy vs time (convergence, RGB vs spectral, ...) into a Mark
 
 def add_arguments(parser) -> None:
     from ..report import SECTIONS
-    from ._common import positive_int
+    from .options import positive_int
     parser.add_argument("-o", "--output", default="report",
                         help="folder for README.md and the plots (default report/)")
     parser.add_argument("--quick", action="store_true",

@@ -5,7 +5,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from shadelab import imageio, render
-from shadelab.commands._common import parse_defines, parse_resolution
+from shadelab.commands.options import parse_defines, parse_resolution
 from shadelab.errors import ShadelabError
 
 names = st.from_regex(r"[A-Za-z_][A-Za-z0-9_]{0,12}", fullmatch=True)
