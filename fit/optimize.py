@@ -128,18 +128,9 @@ class FitResult:
 
     def to_xml(self) -> str:
         """A ``<bsdf>`` element that renders the fitted material in any Mitsuba scene."""
-        lines = [f'<bsdf type="{self.model}">',
-                 f"    <!-- shadelab fit: {self.loss_name} loss {self.loss:.6g} on {self.samples} samples -->"]
-        for name, value in self.params.items():
-            if isinstance(value, dict):
-                rgb = ", ".join(f"{v:.9g}" for v in value["value"])
-                lines.append(f'    <rgb name="{name}" value="{rgb}"/>')
-            elif isinstance(value, str):
-                lines.append(f'    <string name="{name}" value="{value}"/>')
-            else:
-                lines.append(f'    <float name="{name}" value="{value:.9g}"/>')
-        lines.append("</bsdf>")
-        return "\n".join(lines) + "\n"
+        from shadelab.scenes import bsdf_xml
+        return bsdf_xml(self.model, self.params,
+                        f"shadelab fit: {self.loss_name} loss {self.loss:.6g} on {self.samples} samples")
 
     def to_json(self) -> str:
         return json.dumps(self.__dict__, indent=2)

@@ -275,6 +275,35 @@ def _without_empty_meshes(d: dict, path: str) -> dict:
     return {k: v for k, v in d.items() if k not in empty} if empty else d
 
 
+def xml_attr(text: str) -> str:
+    """``text`` escaped for an XML attribute value (quotes, ampersands, angle brackets)."""
+    from xml.sax.saxutils import escape
+    # Not quoteattr: it switches to single quotes around a value with a double quote and
+    # leaves that quote bare, which breaks the double-quoted attribute written here.
+    return escape(str(text), {'"': "&quot;"})
+
+
+def bsdf_xml(plugin: str, params: dict, comment: str | None = None) -> str:
+    """A Mitsuba ``<bsdf type="plugin">`` element with ``params`` as its properties: a float,
+    a string, or a colour (a list, or ``mi.load_dict``'s ``{"type": "rgb", "value": [...]}``).
+    Nine significant digits, so that float32 values load back unchanged."""
+    lines = [f'<bsdf type="{xml_attr(plugin)}">']
+    if comment:
+        lines.append(f"    <!-- {comment.replace('--', '- -')} -->")
+    for name, value in params.items():
+        if isinstance(value, dict):
+            value = value["value"]
+        if isinstance(value, (list, tuple)):
+            rgb = ", ".join(f"{float(c):.9g}" for c in value)
+            lines.append(f'    <rgb name="{xml_attr(name)}" value="{rgb}"/>')
+        elif isinstance(value, str):
+            lines.append(f'    <string name="{xml_attr(name)}" value="{xml_attr(value)}"/>')
+        else:
+            lines.append(f'    <float name="{xml_attr(name)}" value="{float(value):.9g}"/>')
+    lines.append("</bsdf>")
+    return "\n".join(lines) + "\n"
+
+
 def load_scene(spec: str, defines: dict[str, str] | None = None):
     """Load a scene (file path or shipped name) with ``$name`` parameters set by ``defines``."""
     return SceneSource(spec, defines).load()

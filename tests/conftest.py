@@ -46,12 +46,12 @@ def ies_path(name):
         path = os.path.abspath(os.path.join(folder, name))
         if os.path.exists(path):
             return path
-    pytest.skip(f"{name} not available (real IES files are read from ../shared/data/ies)")
+    pytest.skip(reason=f"{name} not available (real IES files are read from ../shared/data/ies)")
 
 
 def shared_path(*parts):
     """Path into ../shared/data, or skip the test with the reason when it is absent."""
     path = data.shared_path(*parts)
     if path is None:
-        pytest.skip(f"{os.path.join(SHARED_DATA, *parts)} is absent (../shared/data is optional)")
+        pytest.skip(reason=f"{os.path.join(SHARED_DATA, *parts)} is absent (../shared/data is optional)")
     return path

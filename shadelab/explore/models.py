@@ -25,6 +25,7 @@ import numpy as np
 
 from shadelab.errors import ShadelabError
 from shadelab.plugins.params import Param, declarations
+from shadelab.scenes import bsdf_xml, xml_attr
 
 # Mitsuba 3.9.1's principled BSDF, as its documentation states it: every parameter in [0, 1],
 # a texture except ``specular`` (a float); ``eta`` is optional and replaces ``specular``, so
@@ -282,25 +283,10 @@ def to_xml(material: Material, values: dict) -> str:
             return material.xml
         if is_bsdf(material.fixed):
             return (f'<bsdf type="measured">\n    <string name="filename" '
-                    f'value="{_xml_attr(os.path.abspath(material.source))}"/>\n</bsdf>\n')
+                    f'value="{xml_attr(os.path.abspath(material.source))}"/>\n</bsdf>\n')
         raise ShadelabError(f"{material.name} is a MERL table, which has no Mitsuba plugin; "
                             "fit a model to it (`shadelab fit`) and export the fit")
-    lines = [f'<bsdf type="{material.plugin}">']
-    for p in material.controls:
-        v = values[p.name]
-        if isinstance(v, list):
-            lines.append(f'    <rgb name="{p.name}" value="{", ".join(f"{c:.9g}" for c in v)}"/>')
-        elif isinstance(v, str):
-            lines.append(f'    <string name="{p.name}" value="{_xml_attr(str(v))}"/>')
-        else:
-            lines.append(f'    <float name="{p.name}" value="{v:.9g}"/>')
-    lines.append("</bsdf>")
-    return "\n".join(lines) + "\n"
-
-
-def _xml_attr(text):
-    from xml.sax.saxutils import quoteattr
-    return quoteattr(text)[1:-1]
+    return bsdf_xml(material.plugin, {p.name: values[p.name] for p in material.controls})
 
 
 # --- loaded BSDFs, updated in place -------------------------------------------------

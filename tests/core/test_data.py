@@ -45,3 +45,17 @@ def test_rmse_is_the_root_mean_square_difference():
     b[0, 0] = 1.5
     assert metrics.rmse(a, b) == pytest.approx(np.sqrt((3 * 1.5 ** 2 + 9 * 0.25) / 12))
     assert metrics.rmse(b, b) == 0.0
+
+
+def test_bsdf_xml_loads_back_with_its_values_and_escapes_strings():
+    import mitsuba as mi
+    from shadelab.scenes import bsdf_xml
+    text = bsdf_xml("principled", {"base_color": {"type": "rgb", "value": [0.1, 0.2, 0.3]},
+                                   "roughness": 0.123456789, "metallic": 1})
+    params = mi.traverse(mi.load_string(text.replace("<bsdf", '<bsdf version="3.0.0"', 1)))
+    assert np.allclose(np.ravel(params["base_color.value"]), [0.1, 0.2, 0.3])
+    assert np.isclose(params["roughness.value"][0], 0.123456789)
+    odd = bsdf_xml("measured", {"filename": 'a&b "c" <d>.bsdf'}, comment="a -- b")
+    import xml.etree.ElementTree as ET
+    root = ET.fromstring(odd)
+    assert root.find("string").get("value") == 'a&b "c" <d>.bsdf'
