@@ -38,7 +38,11 @@ def bsdf_from_file(path: str):
         raise ShadelabError(f"{path}: no such file")
     ext = os.path.splitext(path)[1].lower()
     if ext == ".bsdf":
-        return mi.load_dict({"type": "measured", "filename": os.path.abspath(path)})
+        try:
+            return mi.load_dict({"type": "measured", "filename": os.path.abspath(path)})
+        except RuntimeError as e:
+            raise ShadelabError(f"{path}: not a readable RGL .bsdf file ({scenes.mitsuba_message(e)}); "
+                                "use a file from the RGL material database") from None
     if ext != ".xml":
         raise ShadelabError(f"{path}: not a BSDF file; give a .bsdf (RGL) or .xml (one <bsdf>)")
     try:

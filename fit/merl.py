@@ -121,7 +121,8 @@ def load_merl(path: str) -> MERL:
         raise ShadelabError(f"{path}: no such file")
     size = os.path.getsize(path)
     with open(path, "rb") as f:
-        header = np.frombuffer(f.read(12), dtype="<i4")
+        head = f.read(12)
+        header = np.frombuffer(head, dtype="<i4") if len(head) == 12 else np.zeros(0, dtype="<i4")
         if header.size != 3 or tuple(header) != SHAPE:
             found = " x ".join(str(int(v)) for v in header) if header.size == 3 else f"{size} bytes"
             raise ShadelabError(f"{path}: MERL header gives {found}, expected 90 x 90 x 180; "

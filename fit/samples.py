@@ -11,6 +11,7 @@ gonioreflectometer data is usually exchanged.
 from __future__ import annotations
 
 import os
+import zipfile
 import warnings
 from dataclasses import dataclass
 
@@ -193,7 +194,12 @@ class BRDFSamples:
         if not os.path.isfile(path):
             raise ShadelabError(f"{path}: no such file")
         if ext == ".npz":
-            with np.load(path) as data:
+            try:
+                data = np.load(path)
+            except (OSError, ValueError, zipfile.BadZipFile) as e:
+                raise ShadelabError(f"{path}: not a readable .npz archive ({e}); "
+                                    "write samples with BRDFSamples.save") from None
+            with data:
                 missing = {"wi", "wo", "value"} - set(data.files)
                 if missing:
                     raise ShadelabError(f"{path}: missing arrays {', '.join(sorted(missing))}; "

@@ -124,6 +124,15 @@ def _fit(*args):
     return build
 
 
+def _fit_source(name, content: bytes):
+    """fit on a source file of another's making that is broken: garbage, truncated, empty."""
+    def build(folder):
+        source = folder / name
+        source.write_bytes(content)
+        return ["fit", str(source), *QUICK_FIT], None
+    return build
+
+
 def _plan(*args):
     def build(folder):
         return ["plan", TINY, "--no-pilot", *args], None
@@ -221,6 +230,13 @@ CASES += [
     ("fit-max-theta-zero", _fit("--max-theta", "0"), "--max-theta"),
     ("fit-output-folder-missing", lambda f: _fit("-o", str(f / "no" / "such" / "r.json"))(f), "does not exist"),
     ("fit-plot-folder-missing", lambda f: _fit("--plot", str(f / "nofolder") + "/")(f), "does not exist"),
+    ("fit-rgl-garbage", _fit_source("paint.bsdf", b"garbage\n"), "paint.bsdf"),
+    ("fit-rgl-empty", _fit_source("paint.bsdf", b""), "paint.bsdf"),
+    ("fit-merl-short", _fit_source("paint.binary", b"\x5a\x00\x00"), "paint.binary"),
+    ("fit-merl-truncated", _fit_source("paint.binary", b"\x5a\x00\x00\x00\x5a\x00\x00\x00\xb4\x00\x00\x00" + bytes(800)),
+     "paint.binary"),
+    ("fit-npz-garbage", _fit_source("paint.npz", b"PK\x03\x04 not a zip"), "paint.npz"),
+    ("fit-csv-text", _fit_source("paint.csv", b"theta_i,phi_i\nfoo,bar\n"), "paint.csv"),
     # plan shares the scene options
     ("plan-variant-cuda", _plan("--variant", "cuda_ad_rgb"), "cuda_ad_rgb"),
     ("plan-threads-zero", _plan("--threads", "0"), "--threads"),
