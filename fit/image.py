@@ -31,9 +31,11 @@ import numpy as np
 
 from shadelab.errors import ShadelabError
 
-from .image_models import check_model, default_names, start_dict
-from .image_params import fit_parameters, lafortune_axes, load_dict_value, parameter_name, python_value
+from .image_models import check_model, default_names, lafortune_children, lafortune_from_phong, start_dict
+from .image_params import (axis_lr_scale, fit_parameters, lafortune_axes, lafortune_gauge, load_dict_value,
+                           parameter_name, python_value)
 from .image_scene import make_views, object_mask, replace_bsdf, shapes_with, load_scene
+from .models import new_lobe_shapes
 from .optimize import FitResult
 
 LOSSES = ("l2", "relative_l2", "l1")
@@ -43,8 +45,12 @@ RELATIVE_EPS = 0.01
 # steps of WINDOW iterations (each new rate is a new recording of the frozen step).
 LR_DECAY_TO = 0.1
 WINDOW = 25
-# The final loss of a restart is measured at this multiple of spp, with a fixed seed.
-FINAL_SPP_FACTOR = 4
+# The final loss of a restart is measured at this multiple of spp, with fixed seeds (two
+# renders: see _final_loss; its own noise falls as 1 / spp, and it chooses between stages).
+FINAL_SPP_FACTOR = 16
+# Its renders' seeds start here: far from the small seeds a target rendered by the same
+# sampler is likely to have used (sample streams that overlap the target's are correlated).
+FINAL_SEED = 1 << 20
 
 
 @dataclass
@@ -111,7 +117,7 @@ def plugin_name(bsdf) -> str:
 class _Problem:
     """The views, the BSDF objects that take the fitted values, and the fitted parameters."""
 
-    def __init__(self, scene, target, bsdf_id, model, names, lobes, mask, restart):
+    def __init__(self, scene, target, bsdf_id, model, names, lobes, mask, start=None):
         scene = load_scene(scene)
         self.views = make_views(scene, target)
         self.model, self.lobes = model, lobes
@@ -125,7 +131,7 @@ class _Problem:
             self.plugin = plugin_name(self.bsdfs[0])
         else:
             # One new BSDF shared by every scene: the fit sees nothing of the old one.
-            new = mi.load_dict(start_dict(model, lobes, restart))
+            new = mi.load_dict(self.start_dict(model, lobes, 0, start))
             for s in scenes:
                 replace_bsdf(s, bsdf_id, new)
             self.bsdfs = [new]
@@ -148,12 +154,20 @@ class _Problem:
         self.targets = [mi.TensorXf(v.target) for v in self.views]
         self.masks = [mi.TensorXf(np.repeat(v.mask[:, :, None], 3, axis=2)) for v in self.views]
 
-    def restart_values(self, restart, rng):
-        """Starting values of the fitted parameters (traverse key -> Dr.Jit value)."""
+    @staticmethod
+    def start_dict(model, lobes, restart, start=None):
+        """The model's start for this restart, with the given start values over it."""
+        return {**start_dict(model, lobes, restart), **(start or {})}
+
+    def restart_values(self, restart, rng, start=None):
+        """Starting values of the fitted parameters (traverse key -> Dr.Jit value): the
+        model's restart ``restart``, or ``start`` (XML names -> values) over the model's
+        defaults; Lafortune axes in the fit's gauge (:func:`lafortune_gauge`)."""
         if self.model is not None:
-            params = mi.traverse(mi.load_dict(start_dict(self.model, self.lobes, restart)))
-            return {p.key: type(params[p.key])(params[p.key]) for p in self.parameters}
-        values = dict(self.start)
+            params = mi.traverse(mi.load_dict(self.start_dict(self.model, self.lobes, restart, start)))
+            values = lafortune_gauge({k: type(params[k])(params[k]) for k in params.keys()})
+            return {p.key: values[p.key] for p in self.parameters}
+        values = lafortune_gauge(dict(self.start))
         if restart > 0:
             # The scene's BSDF at restart 0; later restarts anywhere in the ranges.
             for p in self.parameters:
@@ -197,6 +211,26 @@ def _loss(problem, loss, integrator, spp, seed, scenes=None, params=None, target
     return total
 
 
+def _final_loss(problem, loss, integrator, spp, seed) -> float:
+    """The loss of the current BSDF, for choosing between restarts: at spp, with fixed
+    seeds. The squared losses are estimated without the render noise's variance, which
+    would favour BSDFs that are merely easy to sample: E[(x1 - y)(x2 - y)] = (E[x] - y)^2
+    for two independent renders x1, x2. (l1 has no such estimator: one render.)"""
+    with dr.suspend_grad():
+        if loss == "l1":
+            return float(_loss(problem, loss, integrator, spp, seed).array[0])
+        n, total = len(problem.views), 0.0
+        for k, view in enumerate(problem.views):
+            renders = [mi.render(view.scene, sensor=view.sensor, spp=spp, integrator=integrator,
+                                 seed=FINAL_SEED + 2 * (seed * n + k) + j) for j in (0, 1)]
+            residual = (renders[0] - problem.targets[k]) * (renders[1] - problem.targets[k])
+            if loss == "relative_l2":
+                residual = residual / (dr.square(problem.targets[k]) + RELATIVE_EPS)
+            weight = 1.0 / (3.0 * max(float(view.mask.sum()), 1.0) * n)
+            total += float(dr.sum(residual * problem.masks[k], axis=None).array[0]) * weight
+        return total
+
+
 def _step_function(problem, loss, integrator, spp, recordings, frozen=True):
     """One Adam step: render every view, backpropagate, update, project.
 
@@ -221,26 +255,146 @@ def _step_function(problem, loss, integrator, spp, recordings, frozen=True):
 
 
 def _set_learning_rates(opt, problem, lr):
+    """lr for every latent; a Lafortune axis entry's scaled by its lobe's exponent now
+    (see image_params.C_LR_SCALE)."""
     opt.set_learning_rate(lr)
-    scaled = {p.key: lr * p.lr_scale for p in problem.parameters if p.lr_scale != 1.0}
-    if scaled:
+    axes = [p for p in problem.parameters if p.lobe is not None]
+    if axes:
+        with dr.suspend_grad():
+            values = problem.values(opt)
+        params = problem.scene_params[0]
+        scaled = {}
+        for p in axes:
+            key = f"{p.lobe}_exponent"
+            exponent = values[key] if key in values else params[key]
+            scaled[p.key] = lr * axis_lr_scale(float(np.array(exponent).ravel()[0]))
         opt.set_learning_rate(scaled)
+
+
+class _Run:
+    """What every descent of one fit_image call shares: the options, the integrator, the
+    progress bar, and whether the step is frozen (it falls back to tracing once for all)."""
+
+    def __init__(self, loss, spp, iterations, seed, lr, integrator, frozen, bar):
+        self.loss, self.spp, self.iterations, self.seed, self.lr = loss, int(spp), int(iterations), seed, lr
+        self.integrator, self.frozen, self.bar = integrator, frozen, bar
+        self.windows = -(-self.iterations // WINDOW)
+        self.decay = LR_DECAY_TO ** (1.0 / self.windows)
+        self.descents = 0
+
+
+def _descend(problem, run, starts, rng) -> list[tuple]:
+    """Adam from each start (None: the model's restart k; a dict: those XML values over the
+    model's defaults); for each, (final loss, fitted values, loss history). A start listed
+    as ("evaluate", dict) is only evaluated (the parent a nested stage must not end above)."""
+    # A replayed step that updates a bitmap texture crashes Dr.Jit 1.5.0 (segmentation
+    # fault reading the loss back): textures are traced every step.
+    textured = any(isinstance(problem.scene_params[0][p.key], mi.TensorXf) for p in problem.parameters)
+    frozen = run.frozen and not textured
+    step = _step_function(problem, run.loss, run.integrator, run.spp, len(starts) * run.windows, frozen)
+    scenes = [v.scene for v in problem.views]
+    ends = []
+    k = 0
+    while k < len(starts):
+        start = starts[k]
+        evaluate_only = isinstance(start, tuple)
+        values = problem.restart_values(k, rng, start[1] if evaluate_only else start)
+        opt = mi.ad.Adam(lr=run.lr)
+        for p in problem.parameters:
+            opt[p.key] = p.latent(values[p.key])
+        _set_learning_rates(opt, problem, run.lr)
+        history = []
+        try:
+            for it in range(0 if evaluate_only else run.iterations):
+                seed_it = (run.seed * 7919 + run.descents) * 100_003 + it
+                value = step(opt, scenes, problem.scene_params, problem.targets, problem.masks,
+                             mi.UInt32(seed_it % 2 ** 31))
+                if (it + 1) % WINDOW == 0:
+                    _set_learning_rates(opt, problem, run.lr * run.decay ** ((it + 1) // WINDOW))
+                history.append(float(value.array[0]))
+                if run.bar is not None:
+                    run.bar.update(1)
+                    run.bar.set_postfix(loss=f"{history[-1]:.4g}")
+                if not np.isfinite(history[-1]):
+                    break
+        except RuntimeError as e:
+            # dr.freeze refuses a step that reads a Dr.Jit value made before its recording
+            # and not passed in (seen after other Mitsuba work in the same process, e.g.
+            # the explorer's): the freeze only saves time, so this start is run again with
+            # the step traced anew, as is every later one.
+            if not frozen or "record()" not in str(e):
+                raise
+            warnings.warn(f"fit_image: the frozen step could not be recorded ({str(e).splitlines()[0][:120]}); "
+                          "tracing each step instead (slower, same result)")
+            frozen = run.frozen = False
+            step = _step_function(problem, run.loss, run.integrator, run.spp, 0, False)
+            continue
+        run.descents += 1
+        fitted = {key: dr.detach(v) for key, v in problem.values(opt).items()}
+        problem.assign(fitted)
+        final = _final_loss(problem, run.loss, run.integrator, FINAL_SPP_FACTOR * run.spp, run.seed)
+        ends.append((final, {key: type(v)(v) for key, v in fitted.items()}, history))
+        k += 1
+    return ends
+
+
+def _best(ends):
+    finite = [e for e in ends if np.isfinite(e[0])]
+    return min(finite, key=lambda e: e[0]) if finite else None
+
+
+def _nested_lafortune(scene, target, bsdf, lobes, mask, run, restarts, rng):
+    """Phong, then Lafortune with 1, 2, ... lobes, each stage started from the last one's
+    fit (see image_models); returns the last stage's problem and its best end, the history
+    along the kept path and every stage's final losses."""
+    problem = _Problem(scene, target, bsdf, "phong", None, lobes, mask)
+    best = _best(_descend(problem, run, [None] * int(restarts), rng))
+    if best is None:
+        return problem, None, [], []
+    history, losses = list(best[2]), [best[0]]
+    for n in range(1, int(lobes) + 1):
+        problem.assign(best[1])
+        parent = _result(problem, best[1], best[0], [], 0.0, run.loss, []).params
+        if n == 1:
+            phong_start = lafortune_from_phong(parent)
+            starts = [("evaluate", phong_start), phong_start]
+        else:
+            children = lafortune_children(parent, n - 1)
+            starts = [("evaluate", children[0])] + children
+        # The last stage's BSDF must be gone before this stage's step is recorded: a frozen
+        # step that calls BSDFs refuses a live instance it cannot reach from its inputs, and
+        # the stage's objects hold reference cycles (collected here, outside any recording).
+        problem = None
+        gc.collect()
+        problem = _Problem(scene, target, bsdf, "lafortune", None, n, mask, starts[1])
+        ends = _descend(problem, run, starts, rng)
+        best = _best(ends)
+        if best is None:
+            return problem, None, history, losses
+        # The evaluated parent has no history: its path ends at the parent.
+        history += list(best[2])
+        losses.append(best[0])
+    return problem, best, history, losses
 
 
 def fit_image(scene, target, bsdf, model=None, params=None, lobes=2, spp=16, iterations=200,
               loss="l2", seed=0, progress=False, *, restarts=1, lr=0.05, mask="object",
-              integrator=None, max_depth=6, frozen=True) -> ImageFitResult:
+              integrator=None, max_depth=6, frozen=True, start=None, nested=None) -> ImageFitResult:
     """Fit the BSDF ``bsdf`` (an id) of ``scene`` to ``target`` images by differentiable rendering.
 
     ``scene``: a loaded scene or a scene file; ``target``: an H x W x 3 array or EXR path (seen
     by sensor 0), or a list of (sensor index or scene, image) pairs, one per view or
     lighting. ``model``: None fits the scene's BSDF itself, starting from its values; a model
     name (phong, blinnphong, lafortune with ``lobes``, disney, principled) replaces it, starting
-    from the model's defaults. ``params``: the XML names to fit (default: all of the model's,
-    or every differentiable parameter of the scene's BSDF). ``mask``: "object" (pixels where
-    the BSDF is seen), None (all pixels), or an H x W array. ``integrator``: a Mitsuba
-    integrator (default ``prb`` with ``max_depth``). ``frozen``: record the step once with
-    ``dr.freeze`` (False: trace it anew each step). The scene's BSDF keeps the fitted values.
+    from the model's defaults, or from ``start`` (XML names -> values) where given.
+    ``params``: the XML names to fit (default: all of the model's, or every differentiable
+    parameter of the scene's BSDF). ``mask``: "object" (pixels where the BSDF is seen), None
+    (all pixels), or an H x W array. ``integrator``: a Mitsuba integrator (default ``prb``
+    with ``max_depth``). ``frozen``: record the step once with ``dr.freeze`` (False: trace it
+    anew each step). ``nested``: fit a Lafortune model through Phong and 1, 2, ... lobes, as
+    fit() does (default: for ``model="lafortune"`` with neither ``params`` nor ``start``);
+    ``restarts`` then applies to the Phong stage, ``iterations`` to each descent. The
+    scene's BSDF keeps the fitted values.
     """
     if loss not in LOSSES:
         raise ShadelabError(f"unknown loss '{loss}': choose one of {', '.join(LOSSES)}")
@@ -248,84 +402,56 @@ def fit_image(scene, target, bsdf, model=None, params=None, lobes=2, spp=16, ite
         raise ShadelabError("fit_image needs restarts, iterations and spp >= 1")
     if model is not None:
         check_model(model, lobes)
+    if start is not None and model is None:
+        raise ShadelabError("start values need a model to start (the scene's BSDF starts from its own values)")
     names = None if params is None else [params] if isinstance(params, str) else list(params)
-    problem = _Problem(scene, target, bsdf, model, names, lobes, mask, 0)
+    if nested is None:
+        nested = model == "lafortune" and names is None and start is None
+    elif nested and (model != "lafortune" or names is not None or start is not None):
+        raise ShadelabError("a nested fit is of the whole Lafortune model: give model='lafortune' "
+                            "and no params or start")
+    if start is not None:
+        start = {k: v for k, v in start.items() if k != "type"}
+    scene = load_scene(scene)
     if integrator is None:
         integrator = mi.load_dict({"type": "prb", "max_depth": int(max_depth)})
     rng = np.random.default_rng([seed, 3])
+    if nested:
+        # Phong restarts, then each Lafortune stage: its parent evaluated, then its starts.
+        descents = int(restarts) + 1 + (int(lobes) - 1) * (1 + len(new_lobe_shapes([1.0])))
+        problem = None
+    else:
+        problem = _Problem(scene, target, bsdf, model, names, lobes, mask, start)
+        descents = int(restarts)
     bar = None
     if progress:
         from tqdm import tqdm
-        bar = tqdm(total=int(restarts) * int(iterations), desc=f"fit-image {problem.plugin}",
-                   unit="it", leave=False)
-    start = time.perf_counter()
-    best, restart_losses = None, []
-    windows = -(-int(iterations) // WINDOW)
-    decay = LR_DECAY_TO ** (1.0 / windows)
-    # A replayed step that updates a bitmap texture crashes Dr.Jit 1.5.0 (segmentation
-    # fault reading the loss back): textures are traced every step.
-    textured = any(isinstance(problem.scene_params[0][p.key], mi.TensorXf) for p in problem.parameters)
-    step = _step_function(problem, loss, integrator, int(spp), int(restarts) * windows,
-                          frozen and not textured)
-    scenes = [v.scene for v in problem.views]
+        bar = tqdm(total=descents * int(iterations), unit="it", leave=False,
+                   desc=f"fit-image {problem.plugin if problem is not None else model}")
+    run = _Run(loss, spp, iterations, seed, lr, integrator, frozen, bar)
+    started = time.perf_counter()
     # No cyclic garbage collection while the frozen step may be recording: Dr.Jit arrays
     # released by the collector inside a recording abort the process (as in fit()).
     gc.collect()
     gc.disable()
-    frozen = frozen and not textured
     try:
-        restart = 0
-        while restart < int(restarts):
-            values = problem.restart_values(restart, rng)
-            opt = mi.ad.Adam(lr=lr)
-            for p in problem.parameters:
-                opt[p.key] = p.latent(values[p.key])
-            _set_learning_rates(opt, problem, lr)
-            history = []
-            try:
-                for it in range(int(iterations)):
-                    seed_it = (seed * 7919 + restart) * 100_003 + it
-                    value = step(opt, scenes, problem.scene_params, problem.targets, problem.masks,
-                                 mi.UInt32(seed_it % 2 ** 31))
-                    if (it + 1) % WINDOW == 0:
-                        _set_learning_rates(opt, problem, lr * decay ** ((it + 1) // WINDOW))
-                    history.append(float(value.array[0]))
-                    if bar is not None:
-                        bar.update(1)
-                        bar.set_postfix(loss=f"{history[-1]:.4g}")
-                    if not np.isfinite(history[-1]):
-                        break
-            except RuntimeError as e:
-                # dr.freeze refuses a step that reads a Dr.Jit value made before its recording
-                # and not passed in (seen after other Mitsuba work in the same process, e.g.
-                # the explorer's): the freeze only saves time, so this restart starts again
-                # with the step traced anew.
-                if not frozen or "record()" not in str(e):
-                    raise
-                warnings.warn(f"fit_image: the frozen step could not be recorded ({str(e).splitlines()[0][:120]}); "
-                              "tracing each step instead (slower, same result)")
-                frozen = False
-                step = _step_function(problem, loss, integrator, int(spp), 0, False)
-                if bar is not None:
-                    bar.reset()
-                continue
-            fitted = {k: dr.detach(v) for k, v in problem.values(opt).items()}
-            problem.assign(fitted)
-            with dr.suspend_grad():
-                final = float(_loss(problem, loss, integrator, FINAL_SPP_FACTOR * int(spp), seed).array[0])
-            restart_losses.append(final)
-            if np.isfinite(final) and (best is None or final < best[0]):
-                best = (final, {k: type(v)(v) for k, v in fitted.items()}, history)
-            restart += 1
+        if nested:
+            problem, best, history, restart_losses = _nested_lafortune(scene, target, bsdf, lobes, mask, run,
+                                                                       restarts, rng)
+        else:
+            ends = _descend(problem, run, [start] * int(restarts), rng)
+            best = _best(ends)
+            history = [] if best is None else best[2]
+            restart_losses = [e[0] for e in ends]
     finally:
         gc.enable()
         if bar is not None:
             bar.close()
-    seconds = time.perf_counter() - start
+    seconds = time.perf_counter() - started
     if best is None:
         raise ShadelabError(f"every {problem.plugin} image fit diverged (non-finite loss); check "
                             "the targets' exposure and the lights")
-    final, fitted, history = best
+    final, fitted = best[0], best[1]
     problem.assign(fitted)
     return _result(problem, fitted, final, history, seconds, loss, restart_losses)
 

@@ -5,6 +5,10 @@ every fitted parameter given explicitly (colours as RGB, so that each is fitted 
 channel); restarts start from distinct points, as :func:`shadelab.fit.fit`'s do (the
 same (roughness, metallic) cycle for Disney, the same Lafortune lobe kinds).
 ``default_names(model, lobes)`` is what is fitted when the user names nothing.
+
+A Lafortune fit is nested by default, as :func:`shadelab.fit.fit`'s is: a Phong fit first,
+mapped exactly into one lobe (:func:`lafortune_from_phong`), then each further lobe added
+to the fitted ones in the shapes fit() tries (:func:`lafortune_children`).
 """
 from __future__ import annotations
 
@@ -12,7 +16,9 @@ import math
 
 from shadelab.errors import ShadelabError
 
-from .models import LOBE_KINDS, Disney
+from shadelab.plugins.bsdfs.lobes import phong_norm
+
+from .models import LOBE_KINDS, OFF_SCALE, PHONG_C, Disney, new_lobe_shapes
 
 MODELS = ("phong", "blinnphong", "lafortune", "disney", "principled")
 # Disney's scalar parameters as fit() fits them; principled calls subsurface flatness.
@@ -75,3 +81,47 @@ def start_dict(model: str, lobes: int = 2, restart: int = 0) -> dict:
     d = {"type": model, "base_color": _rgb(0.5), **{k: 0.0 for k in scalars}}
     d.update(roughness=roughness, metallic=metallic, specular=0.5)
     return d
+
+
+# The share of the diffuse albedo a lobe added to a nested fit starts with (the lobe that
+# explains a haze, a sheen or a retro-reflection takes it from what k_d explained).
+NEW_LOBE_SHARE = 0.25
+
+
+def _values(param) -> list[float]:
+    """An RGB parameter of a fit result (``{"type": "rgb", "value": [...]}``) as 3 floats."""
+    value = param["value"] if isinstance(param, dict) else param
+    return [float(v) for v in (value if isinstance(value, (list, tuple)) else [value] * 3)]
+
+
+def lafortune_from_phong(phong: dict) -> dict:
+    """The 1-lobe Lafortune start dict that is exactly this Phong BSDF's (physical mode):
+    the same k_d, C = diag(-1, -1, 1) (C.(wi, wo) = wo . reflect(wi)), k_s (p + 2) / (2 pi)."""
+    exponent = float(phong["exponent"])
+    ks = [v * float(phong_norm(exponent)) for v in _values(phong["specular_reflectance"])]
+    cx, cy, cz = PHONG_C
+    return {"type": "lafortune", "diffuse_reflectance": {"type": "rgb", "value": _values(phong["diffuse_reflectance"])},
+            "lobe0_ks": {"type": "rgb", "value": ks}, "lobe0_cx": _rgb(cx), "lobe0_cy": _rgb(cy),
+            "lobe0_cz": _rgb(cz), "lobe0_exponent": exponent}
+
+
+def lafortune_children(parent: dict, lobes: int) -> list[dict]:
+    """Start dicts of ``lobes`` + 1 lobes from a fitted ``lobes``-lobe Lafortune (its params):
+    first the parent itself with the new lobe switched off (k_s OFF_SCALE: a descent from the
+    children never ends above the parent), then the new lobe in each of fit()'s shapes, taking
+    NEW_LOBE_SHARE of the diffuse albedo (its own albedo about k_s 2 pi / (p + 2))."""
+    kd = _values(parent["diffuse_reflectance"])
+    exponents = [float(parent[f"lobe{i}_exponent"]) for i in range(lobes)]
+    base = {"type": "lafortune", **{k: v for k, v in parent.items() if k != "type"}}
+    new = f"lobe{lobes}"
+
+    def child(c, exponent, share):
+        ks = [max(share * v * float(phong_norm(exponent)), OFF_SCALE) for v in kd]
+        d = dict(base)
+        d["diffuse_reflectance"] = {"type": "rgb", "value": [v * (1 - share) for v in kd]}
+        d.update({f"{new}_ks": {"type": "rgb", "value": ks}, f"{new}_cx": _rgb(c[0]), f"{new}_cy": _rgb(c[1]),
+                  f"{new}_cz": _rgb(c[2]), f"{new}_exponent": float(exponent)})
+        return d
+
+    off = child(PHONG_C, max(exponents), 0.0)
+    return [off] + [child(c, exponent, NEW_LOBE_SHARE) for c, exponent in new_lobe_shapes(exponents)]

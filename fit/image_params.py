@@ -41,10 +41,14 @@ RANGES = {
     "ext_ior": (1.0, INF), "cx": FREE, "cy": FREE, "cz": FREE, "matrix": FREE,
 }
 _LOBE_PREFIX = re.compile(r"^lobe\d+_")
-# Learning rate multipliers. A Lafortune axis entry moves the lobe's peak by an amount that
-# grows with the exponent (a 5% change in C_x / C_z at p = 100 is a factor e^5 off the
-# peak): with the common rate the axes thrash while k_s and p settle.
-LR_SCALE = {"cx": 0.2, "cy": 0.2, "cz": 0.2, "matrix": 0.2}
+# A Lafortune axis entry C_k changes the lobe's logarithm p ln(C.) by about p dC_k: a step
+# that moves log k_s or log p by lr moves it p times as much (a 1% change in C_x / C_z at
+# p = 100 is a factor e off the peak). Its learning rate is therefore lr * C_LR_SCALE / p,
+# with p its lobe's current exponent (re-read once per window), rounded down to a power of
+# two so that the frozen step's recordings are reused; without it the axes thrash while
+# k_s and p settle, and a descent from a good start (a Phong fit) ends above it.
+C_LR_SCALE = 2.0
+AXIS_FIELDS = ("cx", "cy", "cz", "matrix")
 # Traverse fields that hold a texture's values; other fields (to_uv, sampling rates) are
 # not material parameters.
 VALUE_FIELDS = ("value", "data")
@@ -81,8 +85,10 @@ class FitParameter:
     high: float
 
     @property
-    def lr_scale(self) -> float:
-        return LR_SCALE.get(_LOBE_PREFIX.sub("", self.name), 1.0)
+    def lobe(self) -> str | None:
+        """``lobeI`` for a Lafortune axis entry (whose rate follows its lobe's exponent)."""
+        head, _, leaf = self.name.partition("_")
+        return head if _LOBE_PREFIX.match(self.name) and leaf in AXIS_FIELDS else None
 
     @property
     def log_scale(self) -> bool:
@@ -157,6 +163,42 @@ def load_dict_value(value):
             return " ".join(repr(v) for v in value)
         return {"type": "rgb", "value": value}
     return value
+
+
+def axis_lr_scale(exponent: float) -> float:
+    """The learning-rate multiplier of a Lafortune axis entry of a lobe of this exponent:
+    C_LR_SCALE / p, rounded down to a power of two, at most 1."""
+    scale = C_LR_SCALE / max(float(exponent), 1.0)
+    return min(1.0, 2.0 ** math.floor(math.log2(scale)))
+
+
+def lobe_keys(values: dict) -> dict[str, dict[str, str]]:
+    """For each Lafortune lobe among the traverse keys: its ks, cx, cy, cz, exponent keys."""
+    lobes = {}
+    for key in values:
+        match = re.match(r"^(lobe\d+)_(ks|cx|cy|cz|exponent)(\.value)?$", key)
+        if match:
+            lobes.setdefault(match.group(1), {})[match.group(2)] = key
+    return lobes
+
+
+def lafortune_gauge(values: dict) -> dict:
+    """The same BSDF with each lobe's C divided per channel by max(|cx|, |cy|, |cz|) and the
+    factor folded into k_s (k_s (C.)^p = k_s m^p (C/m .)^p): the gauge :func:`lafortune_axes`
+    imposes, so that a fit started from a BSDF (fit()'s results have |C| = sqrt(3)) starts
+    from that BSDF exactly. ``values``: traverse key -> Dr.Jit value (a lobe needs all five)."""
+    out = dict(values)
+    for lobe in lobe_keys(values).values():
+        if len(lobe) < 5 or "matrix" in lobe:
+            continue
+        c = [values[lobe[k]] for k in ("cx", "cy", "cz")]
+        peak = dr.maximum(dr.maximum(dr.abs(c[0]), dr.abs(c[1])), dr.abs(c[2]))
+        peak = dr.maximum(peak, C_FLOOR)
+        for k, v in zip(("cx", "cy", "cz"), c):
+            out[lobe[k]] = type(v)(v / peak)
+        ks = values[lobe["ks"]]
+        out[lobe["ks"]] = type(ks)(ks * dr.power(peak, values[lobe["exponent"]]))
+    return out
 
 
 def lafortune_axes(values: dict) -> dict:

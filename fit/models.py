@@ -184,6 +184,16 @@ class BlinnPhong(_CosinePowerModel):
 
 # ---------------------------------------------------------------------------- Lafortune
 
+def new_lobe_shapes(exponents) -> list[tuple[tuple[float, float, float], float]]:
+    """The (C diagonal, exponent) pairs a lobe added to lobes of these exponents is tried
+    in: the shapes of the data's usual features."""
+    return [(PHONG_C, 4.0 * max(exponents)),            # a sharper highlight (a clear coat)
+            (PHONG_C, max(min(exponents) / 4.0, 1.0)),   # a broader one (haze)
+            ((1.0, 1.0, 1.0), 5.0),                     # retro-reflection
+            ((0.1, 0.1, 1.0), 5.0),                     # towards the normal
+            ((-1.0, -1.0, 0.3), 5.0)]                   # towards grazing (off-specular, sheen)
+
+
 class Lafortune(Model):
     """Lafortune et al. 1997: f = k_d / pi + sum_i k_s,i max(0, l.C_i.e)^p_i.
 
@@ -274,11 +284,7 @@ class Lafortune(Model):
         # The new lobe is sized by what the n-1 lobes leave unexplained (per channel), and
         # tried in several shapes: those of the data's usual features.
         peak = np.maximum(np.percentile(residual, 99.9, axis=0), 1e-4)
-        shapes = [(PHONG_C, 4.0 * max(exponents)),          # a sharper highlight (a clear coat)
-                  (PHONG_C, max(min(exponents) / 4.0, 1.0)),  # a broader one (haze)
-                  ((1.0, 1.0, 1.0), 5.0),                   # retro-reflection
-                  ((0.1, 0.1, 1.0), 5.0),                   # towards the normal
-                  ((-1.0, -1.0, 0.3), 5.0)]                 # towards grazing (off-specular, sheen)
+        shapes = new_lobe_shapes(exponents)
         groups = [[np.concatenate([theta, self._lobe_block(np.log(OFF_SCALE * peak), PHONG_C, math.log(max(exponents)))])]]
         for c, exponent in shapes:
             groups.append([np.concatenate([theta, self._lobe_block(np.log(scale * peak), c, math.log(exponent))])

@@ -151,21 +151,18 @@ def _relit_error(bsdf, relit, mask):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("model", [
-    pytest.param("lafortune", marks=pytest.mark.xfail(
-        reason="not met yet: a 2-lobe Lafortune fitted to one image relights at 2.1x the error "
-               "of the 1e5-sample fit (measured: l2, 3 restarts x 200 steps; see README)", strict=False)),
-    "disney"])
+@pytest.mark.parametrize("model", ["lafortune", "disney"])
 def test_measured_material_relit_as_well_as_a_dense_fit(model):
     """Fitted to one image of a measured RGL material, a model relit from another direction
-    is within 1.5x the error of the same model fitted by fit() to 1e5 BRDF samples."""
+    is within 1.5x the error of the same model fitted by fit() to 1e5 BRDF samples.
+    (Lafortune is fitted nested, through Phong and 1 lobe: benchmarks/bench_fit_image.py
+    measures all five shared RGL materials.)"""
     measured = {"type": "measured", "filename": shared_path("rgl", "vch_golden_yellow_rgb.bsdf")}
     target, relit = _target(measured), _target(measured, light=RELIGHT)
     scene = sphere_scene(measured, light=RELIGHT)
     mask = object_mask(scene, 0, [scene.shapes()[0].bsdf()]) > 0.99
-    # Lafortune's landscape has several basins (as in fit()): three restarts.
     from_image = fit_image(sphere_scene({"type": "diffuse"}), target, "material", model=model, lobes=2,
-                           spp=8, iterations=200, restarts=3 if model == "lafortune" else 1)
+                           spp=8, iterations=200)
     from_samples = fit(sample_bsdf(measured, 100_000, seed=0), model=model, lobes=2)
     e_image = _relit_error({"type": from_image.model, **from_image.params}, relit, mask)
     e_samples = _relit_error({"type": from_samples.model, **from_samples.params}, relit, mask)
