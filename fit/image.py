@@ -51,7 +51,7 @@ FINAL_SPP_FACTOR = 4
 class ImageFitResult(FitResult):
     """:class:`FitResult` of an image fit. Fitted bitmap textures are in ``textures``
     (name -> H x W x C array) and named in ``params`` as ``{"type": "bitmap", "filename":
-    "<name>.exr"}``: :meth:`save_textures` writes them there."""
+    "<name>.exr"}``: :meth:`texture_writers` writes them there."""
 
     textures: dict = field(default_factory=dict)
     views: int = 0
@@ -72,14 +72,13 @@ class ImageFitResult(FitResult):
                     for k in self.textures]
         return "\n".join(lines[:-1] + textures + lines[-1:]) + "\n"
 
-    def save_textures(self, folder: str) -> list[str]:
+    def texture_writers(self, folder: str) -> list:
+        """(path in ``folder``, write(temporary path)) of every fitted texture, to be
+        committed with the fit's other outputs by ``shadelab.imageio.commit``."""
         import os
-        written = []
-        for name, data in self.textures.items():
-            path = os.path.join(folder, self.params[name]["filename"])
-            mi.Bitmap(np.ascontiguousarray(data, dtype=np.float32)).write(path)
-            written.append(path)
-        return written
+        return [(os.path.join(folder, self.params[name]["filename"]),
+                 mi.Bitmap(np.ascontiguousarray(data, dtype=np.float32)).write)
+                for name, data in self.textures.items()]
 
 
 def pixel_loss(name, image, target):

@@ -30,6 +30,7 @@ import os
 import time
 from dataclasses import dataclass
 
+from . import imageio
 from .errors import ShadelabError
 
 # Model names a batch accepts: the plugin, or lafortune:N (N lobes).
@@ -150,11 +151,9 @@ def _name(path: str) -> str:
 # --------------------------------------------------------------------------- the client side
 
 def atomic_write(path: str, data: bytes | str) -> None:
-    """Write a file so that it is either absent or complete (a temporary file, then rename)."""
-    tmp = f"{path}.{os.getpid()}.tmp"
-    with open(tmp, "wb") as f:
-        f.write(data.encode() if isinstance(data, str) else data)
-    os.replace(tmp, path)
+    """Write a file so that it is either absent or complete (imageio.commit: a temporary file,
+    then a rename that SIGINT/SIGTERM cannot cut)."""
+    imageio.commit([imageio.text_writer(path, data)])
 
 
 class Store:
@@ -185,13 +184,25 @@ class Store:
         stored = dict(record)
         plot = stored.pop("plot", None)
         stem = os.path.join("fits", f"{record['source']}_{record['model'].replace(':', '')}_{record['key'][:8]}")
+        writers = []
         if record["status"] == "ok":
-            atomic_write(os.path.join(self.outdir, stem + ".json"), record["json"])
-            atomic_write(os.path.join(self.outdir, stem + ".xml"), record["xml"])
-            atomic_write(os.path.join(self.outdir, stem + ".png"), bytes.fromhex(plot))
+            writers = [imageio.text_writer(os.path.join(self.outdir, stem + ".json"), record["json"]),
+                       imageio.text_writer(os.path.join(self.outdir, stem + ".xml"), record["xml"]),
+                       imageio.text_writer(os.path.join(self.outdir, stem + ".png"), bytes.fromhex(plot))]
             stored.update({"json_file": stem + ".json", "xml_file": stem + ".xml", "plot_file": stem + ".png"})
-        atomic_write(self._pair_path(record["key"]), json.dumps(stored))
+        # One commit: a pair's record is never there without its files, nor its files half written.
+        imageio.commit(writers + [imageio.text_writer(self._pair_path(record["key"]), json.dumps(stored))])
         return stored
+
+    def interrupted(self, pairs: list, todo: list) -> str:
+        """What a batch of ``pairs`` kept when interrupted fitting ``todo``, for its last line."""
+        saved = sum(1 for p in pairs if self.load(p.key) is not None)
+        if not saved:
+            return f"no pair was finished, nothing was written to {self.outdir}"
+        finished_now = sum(1 for p in todo if self.load(p.key) is not None)
+        return (f"kept {saved} of {len(pairs)} pairs in {self.outdir} ({finished_now} finished by this run; "
+                "results.csv and README.md come when all are); rerun the same command to resume: it reuses "
+                f"them and fits the other {len(pairs) - saved}")
 
 
 @dataclass
@@ -279,10 +290,13 @@ def run_batch(paths: list[str], specs: list[ModelSpec], options: dict, outdir: s
                                         f"{record['loss']:.4g}" if record["status"] == "ok" else record["status"][:40])
             if bar is not None:
                 bar.close()
-        except KeyboardInterrupt:
-            saved = sum(1 for p in pairs if store.load(p.key) is not None)
-            echo(f"interrupted: {saved} of {len(pairs)} pairs are saved in {outdir}; the same command continues")
-            raise
+        except BaseException as e:
+            interrupt = imageio.interrupt_cause(e)      # e itself, or one Dask wrapped
+            if interrupt is None:
+                raise
+            # cli.py prints this, not "nothing was written": the pairs saved so far are kept.
+            interrupt.kept = store.interrupted(pairs, todo)
+            raise interrupt from None
         finally:
             close()
     rows = [records[p.key] for p in pairs]

@@ -64,10 +64,21 @@ def main(argv: list[str] | None = None) -> int:
         print(f"shadelab {args.command}: error: {error}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt as e:       # SIGINT, or SIGTERM via imageio.Interrupted: 128 + signal
-        written = getattr(e, "written", None)
-        done = f"wrote {', '.join(written)}" if written else "nothing was written"
-        print(f"shadelab {args.command}: interrupted; {done}", file=sys.stderr)
+        print(f"shadelab {args.command}: interrupted; {_what_was_kept(e)}", file=sys.stderr)
         return 128 + getattr(e, "signum", 2)
+
+
+def _what_was_kept(e: BaseException) -> str:
+    """The files an interrupt left (imageio.Interrupted.written), or a batch's account of the
+    pairs it saved (``kept``, set by shadelab.batch; also behind a second Ctrl-C that cut its
+    shutdown)."""
+    chained = e
+    while chained is not None:
+        if getattr(chained, "kept", None):
+            return chained.kept
+        chained = chained.__context__
+    written = getattr(e, "written", None)
+    return f"wrote {', '.join(written)}" if written else "nothing was written"
 
 
 if __name__ == "__main__":

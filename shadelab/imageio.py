@@ -1,4 +1,6 @@
-"""Writing renders: linear float32 EXR plus a tone-mapped sRGB PNG, committed as a unit.
+"""Writing renders: linear float32 EXR plus a tone-mapped sRGB PNG, committed as a unit;
+and any other set of outputs that must appear together (a fit's JSON, XML, plot and
+textures: :func:`text_writer` and writers of one's own, all through :func:`commit`).
 
 Every file goes through ``mi.Bitmap`` (Mitsuba's own OpenEXR/PNG writers), first to a
 temporary file in the destination folder, created with the user's umask. Once every
@@ -198,7 +200,7 @@ def _rename_all(temps: list[tuple[str, str]]) -> None:
 
 
 def commit(writers) -> list[str]:
-    """Write every file of one render, all or none: ``writers`` is a list of
+    """Write every file of one unit (a render's, a fit's), all or none: ``writers`` is a list of
     (path, write(temporary path)). Returns the paths written.
 
     Temporaries first (removed again on any exception, KeyboardInterrupt included); then
@@ -238,6 +240,16 @@ def to_srgb8(linear: np.ndarray) -> np.ndarray:
     import mitsuba as mi
     bmp = mi.Bitmap(np.ascontiguousarray(np.clip(linear, 0.0, 1.0), dtype=np.float32))
     return np.array(bmp.convert(mi.Bitmap.PixelFormat.RGB, mi.Struct.Type.UInt8, srgb_gamma=True))
+
+
+def text_writer(path: str, data: str | bytes):
+    """The writer (see :func:`commit`) of a file holding ``data`` (text is UTF-8 encoded)."""
+    raw = data.encode() if isinstance(data, str) else data
+
+    def write(tmp):
+        with open(tmp, "wb") as f:
+            f.write(raw)
+    return path, write
 
 
 def _bitmap_writer(path: str, make_bitmap):

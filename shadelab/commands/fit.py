@@ -1,13 +1,18 @@
-"""``shadelab fit``: fit a lighting model to measured BRDF data; writes JSON, XML and a plot."""
+"""``shadelab fit``: fit a lighting model to measured BRDF data; writes JSON, XML and a plot.
+
+The outputs of one fit are committed as a unit (shadelab/imageio.py): a failure while writing
+them, SIGINT or SIGTERM leaves all of them or none, and no temporary file. Several sources
+(or --models) make a batch (shadelab/batch.py)."""
 from __future__ import annotations
 
 import argparse
 import json
 import os
 
+from .. import imageio
 from ..errors import ShadelabError
 from ..imageio import output_in_folder
-from .options import bounded_int, positive_int, seed_int
+from .options import bounded_int, check_output, positive_int, run_interruptible, seed_int
 
 MAX_LOBES = 8       # each Lafortune lobe adds 4-10 parameters; beyond 8 a fit runs for minutes
 
@@ -53,13 +58,11 @@ def output_paths(args) -> dict[str, str | None]:
             for ext, path in (("json", args.output), ("xml", args.xml), ("png", args.plot))}
 
 
-def _check_output(path):
-    folder = os.path.dirname(os.path.abspath(path))
-    if not os.path.isdir(folder):
-        raise ShadelabError(f"output folder {folder} does not exist; create it or choose another path")
-
-
 def run(args) -> int:
+    return run_interruptible(_run, args)
+
+
+def _run(args) -> int:
     if not 0 < args.max_theta <= 90:
         raise ShadelabError(f"--max-theta {args.max_theta}: give an angle in (0, 90] degrees")
     from shadelab import batch
@@ -69,30 +72,33 @@ def run(args) -> int:
     outputs = output_paths(args)
     for path in outputs.values():
         if path:
-            _check_output(path)
+            check_output(path)
     import shadelab
-    shadelab.set_variant("llvm_ad_rgb")
+    with imageio.signals_deferred():           # never interrupt Dr.Jit's native imports
+        shadelab.set_variant("llvm_ad_rgb")
+    imageio.check_interrupted()
     from shadelab.fit import fit
     from shadelab.fit.sources import load_source
 
     source = load_source(args.source, args.samples, args.seed)
     result = fit(source.samples, args.model, args.lobes, args.matrix, args.loss, args.iterations,
                  args.restarts, args.seed, max_theta_deg=args.max_theta, progress=not args.quiet)
-    with open(outputs["json"], "w") as f:
-        f.write(result.to_json())
-    written = [outputs["json"]]
+    writers = [imageio.text_writer(outputs["json"], result.to_json())]
     if outputs["xml"]:
-        with open(outputs["xml"], "w") as f:
-            f.write(result.to_xml())
-        written.append(outputs["xml"])
+        writers.append(imageio.text_writer(outputs["xml"], result.to_xml()))
     if outputs["png"]:
         from shadelab.fit.plots import plot_fit
         from shadelab.fit import bsdf_function
-        plot_fit(outputs["png"], bsdf_function(result.bsdf()), source.reference, source.samples,
-                 f"{source.name}: {result.model} ({args.loss} loss {result.loss:.4g})")
-        written.append(outputs["png"])
-    print(f"{source.name}: {result.model} {args.loss} loss {result.loss:.6g} after {result.iterations} "
-          f"Adam iterations and {result.refine_steps} Levenberg-Marquardt steps ({result.seconds:.1f} s); "
-          f"wrote {', '.join(written)}")
-    print(json.dumps(result.params))
+        title = f"{source.name}: {result.model} ({args.loss} loss {result.loss:.4g})"
+        writers.append((outputs["png"], lambda tmp: plot_fit(tmp, bsdf_function(result.bsdf()), source.reference,
+                                                              source.samples, title)))
+    written = imageio.commit(writers)          # JSON, XML and plot: all of them or none
+    try:
+        print(f"{source.name}: {result.model} {args.loss} loss {result.loss:.6g} after {result.iterations} "
+              f"Adam iterations and {result.refine_steps} Levenberg-Marquardt steps ({result.seconds:.1f} s); "
+              f"wrote {', '.join(written)}")
+        print(json.dumps(result.params))
+    except imageio.Interrupted as e:           # written all the same: say so
+        e.written = e.written or written
+        raise
     return 0

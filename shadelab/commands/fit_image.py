@@ -5,16 +5,18 @@ XML and a plot.
 
 The k-th ``--target IMG.exr`` is seen by the scene's sensor k; ``--target OTHER.xml=IMG.exr``
 is seen by sensor 0 of another scene (the same object under other lights). Fitted bitmap
-textures are written next to the JSON, as the params name them.
+textures are written next to the JSON, as the params name them. All the outputs are committed
+as a unit (shadelab/imageio.py): a failure while writing them, SIGINT or SIGTERM leaves all
+of them or none, and no temporary file.
 """
 from __future__ import annotations
 
 import json
 import os
 
+from .. import imageio
 from ..errors import ShadelabError
-from .options import parse_defines, positive_int
-from .fit import _check_output
+from .options import check_output, parse_defines, positive_int, run_interruptible
 
 NAME = "fit-image"
 HELP = "fit a BSDF to target images of a scene by differentiable rendering (prb)"
@@ -48,14 +50,6 @@ def add_arguments(parser) -> None:
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
-def _write(path, text):
-    """Write whole or not at all (a temporary file renamed over the target)."""
-    tmp = f"{path}.tmp{os.getpid()}"
-    with open(tmp, "w") as f:
-        f.write(text)
-    os.replace(tmp, path)
-
-
 def _targets(scene, items, defines):
     from shadelab import scenes
     pairs = []
@@ -66,8 +60,14 @@ def _targets(scene, items, defines):
 
 
 def run(args) -> int:
+    return run_interruptible(_run, args)
+
+
+def _run(args) -> int:
     import shadelab
-    shadelab.set_variant("llvm_ad_rgb")
+    with imageio.signals_deferred():           # never interrupt Dr.Jit's native imports
+        shadelab.set_variant("llvm_ad_rgb")
+    imageio.check_interrupted()
     import mitsuba as mi
     import numpy as np
 
@@ -76,7 +76,7 @@ def run(args) -> int:
 
     for path in (args.output, args.xml, args.plot):
         if path:
-            _check_output(path)
+            check_output(path)
     if not args.lr > 0:
         raise ShadelabError(f"--lr {args.lr}: give a positive learning rate, e.g. 0.05")
     defines = parse_defines(args.defines)
@@ -87,22 +87,25 @@ def run(args) -> int:
                        spp=args.spp, iterations=args.iterations, loss=args.loss, seed=args.seed,
                        progress=not args.quiet, restarts=args.restarts, lr=args.lr,
                        mask=None if args.no_mask else "object")
-    written = result.save_textures(os.path.dirname(os.path.abspath(args.output)))
-    _write(args.output, result.to_json())
-    written.append(args.output)
+    writers = result.texture_writers(os.path.dirname(os.path.abspath(args.output)))
+    writers.append(imageio.text_writer(args.output, result.to_json()))
     if args.xml:
-        _write(args.xml, result.to_xml())
-        written.append(args.xml)
+        writers.append(imageio.text_writer(args.xml, result.to_xml()))
     if args.plot:
         from shadelab.fit.image_plots import plot_image_fit
         where, image = targets[0]
         view_scene, sensor = (scene, where) if isinstance(where, int) else (where, 0)
         from shadelab.fit.image_scene import load_target
         fitted = np.array(mi.render(view_scene, sensor=sensor, spp=max(64, 4 * args.spp), seed=args.seed))
-        plot_image_fit(args.plot, load_target(image)[0], fitted, result.history,
-                       f"{args.bsdf}: {result.model} ({args.loss} loss {result.loss:.4g})")
-        written.append(args.plot)
-    print(f"{args.bsdf}: {result.model} {args.loss} loss {result.loss:.6g} after {result.iterations} "
-          f"iterations on {result.views} view(s) ({result.seconds:.1f} s); wrote {', '.join(written)}")
-    print(json.dumps(result.params))
+        title = f"{args.bsdf}: {result.model} ({args.loss} loss {result.loss:.4g})"
+        writers.append((args.plot, lambda tmp: plot_image_fit(tmp, load_target(image)[0], fitted, result.history,
+                                                              title)))
+    written = imageio.commit(writers)          # textures, JSON, XML and plot: all of them or none
+    try:
+        print(f"{args.bsdf}: {result.model} {args.loss} loss {result.loss:.6g} after {result.iterations} "
+              f"iterations on {result.views} view(s) ({result.seconds:.1f} s); wrote {', '.join(written)}")
+        print(json.dumps(result.params))
+    except imageio.Interrupted as e:           # written all the same: say so
+        e.written = e.written or written
+        raise
     return 0

@@ -1,4 +1,5 @@
-"""Arguments shared by the commands that load a scene (render, plan, ...).
+"""Arguments shared by the commands that load a scene (render, plan, ...), and what the
+commands that write files share: output checks and interrupt handling.
 
 Every value is checked here, before a scene is loaded: argparse ``type=`` functions give
 a one-line usage error (exit status 2) naming the option and the allowed values.
@@ -8,6 +9,7 @@ from __future__ import annotations
 import argparse
 import os
 
+from .. import imageio
 from ..errors import ShadelabError
 
 UINT32_MAX = 2**32 - 1        # mi.render(seed=) and a sampler's sample_count are uint32
@@ -111,3 +113,30 @@ def activate(args) -> str:
         import drjit as dr
         dr.set_thread_count(args.threads)
     return variant
+
+
+def check_output(path: str) -> None:
+    """Fail before the work, not after it, when the file ``path`` cannot be written: its
+    folder must exist (it is not created) and be writable, and ``path`` is not a folder."""
+    folder = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(folder):
+        raise ShadelabError(f"output folder {folder} does not exist; create it or choose another path")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise ShadelabError(f"output folder {folder} is not writable; choose another path")
+    if os.path.isdir(path):
+        raise ShadelabError(f"output path {path} is a folder; give a file name")
+
+
+def run_interruptible(run, args) -> int:
+    """``run(args)`` with SIGINT and SIGTERM raising imageio.Interrupted (cli.py turns it into
+    exit status 128 + signal and one line), also where Mitsuba, an import or a loader wrapped
+    the interrupt in an exception of its own. Outputs written with imageio.commit are then
+    all there or none."""
+    with imageio.interrupts_raise():
+        try:
+            return run(args)
+        except Exception as e:
+            interrupt = imageio.interrupt_cause(e)
+            if interrupt is None:
+                raise
+            raise interrupt from None

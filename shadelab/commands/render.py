@@ -16,7 +16,7 @@ import os
 from .. import imageio, memory, planner, render as pipeline, scenes, validate
 from ..errors import ShadelabError
 from .options import (UINT32_MAX, activate, add_scene_arguments, bounded_int, parse_defines,
-                      parse_resolution, positive_int, seed_int)
+                      parse_resolution, positive_int, run_interruptible, seed_int)
 
 NAME = "render"
 HELP = "render a scene (XML, Python or shipped name) to EXR and PNG"
@@ -103,14 +103,7 @@ def _render_deferred(scene, stem, args, spp):
 
 
 def run(args) -> int:
-    with imageio.interrupts_raise():
-        try:
-            return _run(args)
-        except Exception as e:   # an interrupt that Mitsuba, an import or a loader wrapped
-            interrupt = imageio.interrupt_cause(e)
-            if interrupt is None:
-                raise
-            raise interrupt from None
+    return run_interruptible(_run, args)
 
 
 def _run(args) -> int:

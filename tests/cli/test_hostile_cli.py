@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 
 from checks import DATA
+from checks.interrupts import signalled_at
 from shadelab import cli, imageio, memory
 
 TINY = os.path.join(DATA, "tiny.xml")
@@ -348,18 +349,8 @@ def test_memory_estimate_bounds_the_measured_peak(w, h, spp, mode):
 def _interrupted_render(tmp_path, point, sig, *extra):
     out = tmp_path / "out"
     out.mkdir()
-    env = dict(os.environ, SHADELAB_TEST_PAUSE_AT=point, SHADELAB_TEST_PAUSE_S="60")
-    proc = subprocess.Popen([sys.executable, "-m", "shadelab", "render", TINY, "--full", "--spp", "1",
-                             "-o", str(out / "r"), *extra], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, env=env)
-    for line in proc.stdout:                  # the hook says when it has reached the point
-        if line.startswith(f"shadelab-test-pause {point}"):
-            break
-    else:
-        raise AssertionError(f"never paused at {point}: {proc.stderr.read()[-2000:]}")
-    proc.send_signal(sig)
-    stdout, stderr = proc.communicate(timeout=120)
-    return proc.returncode, stderr, sorted(p.name for p in out.iterdir())
+    code, stderr = signalled_at(["render", TINY, "--full", "--spp", "1", "-o", str(out / "r"), *extra], point, sig)
+    return code, stderr, sorted(p.name for p in out.iterdir())
 
 
 INTERRUPTS = [  # (moment, files that must exist afterwards)
