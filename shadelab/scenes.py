@@ -19,7 +19,16 @@ from dataclasses import dataclass
 from . import assets
 from .errors import ShadelabError
 
-SCENES_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "scenes")
+
+def _scenes_dir() -> str:
+    """scenes/ of the repository (a source tree, an editable install), or the copy a built
+    wheel carries inside the package (pyproject.toml: shadelab.scene_files)."""
+    here = os.path.dirname(os.path.abspath(__file__))
+    installed = os.path.join(here, "scene_files")
+    return installed if os.path.isdir(installed) else os.path.join(os.path.dirname(here), "scenes")
+
+
+SCENES_DIR = _scenes_dir()
 
 
 @dataclass
