@@ -43,6 +43,8 @@ PHONG_C = (-1.0, -1.0, 1.0)
 # OFF_SCALE is the lobe switched off (the n-1 lobe fit itself, up to 1e-7 of the loss).
 NEW_LOBE_SCALES = (0.05, 0.2, 0.6, 1.0)
 OFF_SCALE = 1e-7
+# Largest log k_s a fitted lobe is written with (float32's largest value is e^88.7).
+KS_LOG_MAX = 80.0
 
 
 def sigmoid(x):
@@ -316,14 +318,31 @@ class Lafortune(Model):
     def plugin_params(self, theta):
         v = self.values(theta)
         params = {"diffuse_reflectance": _rgb(v["diffuse_reflectance"])}
+        theta = np.asarray(theta, dtype=np.float64)
+        index = {n: k for k, n in enumerate(self.names)}
         for i, lobe in enumerate(v["lobes"]):
-            params[f"lobe{i}_ks"] = _rgb(lobe["ks"])
+            # The plugin's gauge: C divided by its largest value over unit directions (max
+            # |C_k| per channel for a diagonal C, the largest singular value of a full one)
+            # and that factor's p-th power folded into k_s, in float64 from the raw log k_s.
+            # The BSDF is the same, and C's own p-th power stays finite in float32 (with
+            # |C| = sqrt(3), a sharp lobe of a short fit reached 1.18^708).
+            p = float(lobe["exponent"])
+            log_ks = np.array([theta[index[n]] for n in rgb_names(f"lobe{i}_log_ks")])
             if self.matrix == "diagonal":
-                for c in ("cx", "cy", "cz"):
-                    params[f"lobe{i}_{c}"] = _rgb(lobe[c])
+                c = np.array([lobe[k] for k in ("cx", "cy", "cz")], dtype=np.float64)   # axis x channel
+                peak = np.maximum(np.max(np.abs(c), axis=0), EPS)
+                c = c / peak
             else:
-                params[f"lobe{i}_matrix"] = " ".join(repr(float(x)) for x in lobe["matrix"])
-            params[f"lobe{i}_exponent"] = lobe["exponent"]
+                c = np.asarray(lobe["matrix"], dtype=np.float64).reshape(3, 3)
+                peak = np.full(3, max(float(np.linalg.norm(c, 2)), EPS))
+                c = c / peak[0]
+            params[f"lobe{i}_ks"] = _rgb(np.exp(np.minimum(log_ks + p * np.log(peak), KS_LOG_MAX)))
+            if self.matrix == "diagonal":
+                for k, row in zip(("cx", "cy", "cz"), c):
+                    params[f"lobe{i}_{k}"] = _rgb(row)
+            else:
+                params[f"lobe{i}_matrix"] = " ".join(repr(float(x)) for x in c.ravel())
+            params[f"lobe{i}_exponent"] = p
         return params
 
 

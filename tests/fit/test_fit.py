@@ -105,6 +105,33 @@ def test_fitted_plugin_renders_what_was_fitted():
             np.testing.assert_allclose(got, expected, rtol=1e-4, atol=1e-6, err_msg=model)
 
 
+@pytest.mark.parametrize("matrix", ["diagonal", "full"])
+def test_sharp_fitted_lobe_is_written_in_the_plugins_gauge(matrix):
+    """A lobe of exponent 300 whose C has |C| = sqrt(3) (the fitter's normalisation) peaks at
+    max|C e|^300, beyond float32 (a 5-step CLI fit produced 1.18^708, which the plugin
+    refused): the params carry C / max|C e| and k_s times its p-th power, the same BSDF,
+    finite wherever k_s max|C e|^p is (the fitter's own float32 evaluation overflows)."""
+    m = make_model("lafortune", 1, matrix)
+    theta = np.zeros(len(m.names))
+    index = {n: k for k, n in enumerate(m.names)}
+    c = (0.35, 0.3, 1.0) if matrix == "diagonal" else None
+    for n, k in index.items():
+        if n.startswith("lobe0_c") and matrix == "diagonal":
+            theta[k] = c[("cx", "cy", "cz").index(n.split("_")[1].split(".")[0])]
+        elif n.startswith("lobe0_m"):
+            theta[k] = (0.35, 0.0, 0.1, 0.0, 0.3, 0.0, 0.05, 0.0, 1.0)[int(n[-2]) * 3 + int(n[-1])]
+    theta[[index[f"lobe0_log_ks.{ch}"] for ch in "rgb"]] = -60.0
+    theta[index["lobe0_log_exponent"]] = np.log(300.0)
+    params = m.plugin_params(theta)
+    bsdf = mi.load_dict({"type": "lafortune", **params})          # refused before
+    wi, wo = random_hemisphere(2000, 1), random_hemisphere(2000, 2)
+    got = bsdf_function({"type": "lafortune", **params})(wi, wo)
+    expected = model_values(m, theta, wi, wo)
+    finite = np.isfinite(expected)
+    assert bsdf is not None and np.isfinite(got).all() and finite.mean() > 0.5
+    np.testing.assert_allclose(got[finite], expected[finite], rtol=2e-3, atol=1e-6)
+
+
 def test_fitted_xml_renders_in_a_scene():
     result = fit(sample_bsdf(PRINCIPLED, 2000), "lafortune", 1, iterations=50, restarts=1)
     bsdf = result.to_xml().replace("\n", "\n    ")
