@@ -269,31 +269,39 @@ def fit(samples: BRDFSamples, model="lafortune", lobes=2, matrix="diagonal", los
         start = fit(samples, parent.plugin, getattr(parent, "lobes", 1), getattr(parent, "matrix", matrix),
                     nested=True, **options)
     objective = Objective(m, samples, loss, max_theta_deg)
-    nested_starts = [] if parent is None else _nested_starts(m, parent, start, objective)
+    floor, nested_starts = (None, []) if parent is None else _nested_starts(m, parent, start, objective)
     # A nested model spends NESTED_REFINED of its restarts on nested candidates (all of them
     # when it has fewer candidates: they start where the parent ended, fresh ones by luck).
     refined = min(len(nested_starts), NESTED_REFINED, int(restarts))
     fresh = max(int(restarts) - NESTED_REFINED, 0) if nested_starts else int(restarts)
-    result = _fit_from(m, objective, nested_starts, refined, fresh, **options)
+    result = _fit_from(m, objective, floor, nested_starts, refined, fresh, **options)
     result.seconds = time.perf_counter() - start_time
     return result
 
 
 def _nested_starts(m, parent, start, objective):
-    """The parent's solution embedded in ``m``: the best candidate of each kind, best first."""
+    """The parent's solution embedded in ``m``: (the floor, the candidates to refine).
+
+    The floor is the first group's first member, the parent exactly (for Lafortune n > 1,
+    the new lobe switched off): kept as it is, never above the parent. The candidates are
+    the best member of each other group, best first; a parent embedded by a single group
+    (Phong into one lobe) is also the one candidate. (A switched-off lobe cannot be
+    refined: its k_s has next to no gradient, so refining it spent a restart on the parent.)"""
     theta = np.asarray(start.theta, dtype=np.float64)
     if len(theta) != len(parent.names):
         raise ShadelabError(f"the start given to a {m.label} fit is not a {parent.label} fit "
                             f"({len(theta)} parameters, expected {len(parent.names)})")
     s = objective.samples
     fitted = np.array(parent.evaluate(theta, mi.Vector3f(*s.wi.T), mi.Vector3f(*s.wo.T)), dtype=np.float64).T
+    groups = m.embed(parent, theta, s, s.value - fitted)
+    floor = groups[0][0]
     best = []
-    for group in m.embed(parent, theta, s, s.value - fitted):
+    for group in groups[1:] if len(groups) > 1 else groups:
         losses = [objective.value(c) for c in group]
         k = int(np.argmin(losses))
         if np.isfinite(losses[k]):
             best.append((losses[k], group[k]))
-    return [c for _, c in sorted(best, key=lambda b: b[0])]
+    return floor, [c for _, c in sorted(best, key=lambda b: b[0])]
 
 
 def _share_channels(m, objective, best):
@@ -318,8 +326,8 @@ def _share_channels(m, objective, best):
     return ((loss, mixed, *rest), True) if np.isfinite(loss) and loss <= final else (best, False)
 
 
-def _fit_from(m, objective, nested_starts, refined, fresh, loss, iterations, restarts, seed, lr, max_theta_deg,
-              rtol, window, batch_size, refine_iterations, progress):
+def _fit_from(m, objective, floor, nested_starts, refined, fresh, loss, iterations, restarts, seed, lr,
+              max_theta_deg, rtol, window, batch_size, refine_iterations, progress):
     """Descend from the nested starts (LM alone) and from ``fresh`` initialisations (Adam, then LM)."""
     # Separate streams: the initialisations must not depend on the minibatches drawn, so
     # that the scipy baseline (shadelab.fit.baseline) starts from the very same points.
@@ -338,10 +346,9 @@ def _fit_from(m, objective, nested_starts, refined, fresh, loss, iterations, res
     if objective.n > 2 * SCREEN_SAMPLES:
         keep = np.sort(np.random.default_rng([seed, 2]).choice(objective.n, SCREEN_SAMPLES, replace=False))
         screen = Objective(m, objective.samples.subset(keep), loss, None)
-    # The best nested candidate as it is: the parent's fit (the floor of this one's loss).
-    if nested_starts:
-        theta = nested_starts[0]
-        best = (objective.value(theta), theta, [], 0, 0)
+    # The parent's fit as it is: the floor of this one's loss.
+    if floor is not None:
+        best = (objective.value(floor), floor, [], 0, 0)
     # No cyclic garbage collection while the frozen step may be recording: Dr.Jit arrays of
     # earlier fits released by the collector inside a recording abort the process
     # ("enqueue_host_func(): this function cannot be recorded").
