@@ -1,14 +1,25 @@
-"""Fitting from images: per-iteration cost of shadelab's disney against Mitsuba's principled.
+"""Fitting from images: per-iteration cost of shadelab's disney against Mitsuba's principled,
+and how well an image fit of a measured material relights against a fit to dense samples.
 
     .venv/bin/python benchmarks/bench_fit_image.py [--quick] [--out DIR]
 
-One Adam step of ``shadelab.fit.fit_image`` (a ``prb`` render with its backward pass and the
-update) on the image_demo sphere, fitting base colour, roughness and metallic, with the
-BSDF replaced by ``disney`` (ours, a Python/Dr.Jit plugin) or by the built-in
-``principled`` (reference, C++): the same scene, target, spp, seed and optimiser. Prints
-`name  ours  reference  ratio`; writes summary.md to benchmarks/results/fit_image/ (or --out).
+Cost: one Adam step of ``shadelab.fit.fit_image`` (a ``prb`` render with its backward pass
+and the update) on the image_demo sphere, fitting base colour, roughness and metallic, with
+the BSDF replaced by ``disney`` (ours, a Python/Dr.Jit plugin) or by the built-in
+``principled`` (reference, C++): the same scene, target, spp, seed and optimiser. A step's
+time is the difference of two fits' wall times (2N and N steps) over N: compilation, the
+mask and the final loss cancel.
+
+Relighting: each shared RGL material (``../shared/data/rgl``; --quick: vch_golden_yellow at
+48x48, fewer steps) is rendered on the sphere under the key light; a 2-lobe Lafortune
+(nested) and a Disney model are fitted to that one image (ours) and by ``fit()`` to 1e5 BRDF
+samples (reference); both are relit from another light, RMSE over the object's pixels. The
+bar is ratio <= 1.5. Prints `name  ours  reference  ratio`; writes summary.md to
+benchmarks/results/fit_image/ (or --out).
 """
 from __future__ import annotations
+
+import os
 
 import shadelab
 from _common import Bench, best_times   # benchmarks/ is on sys.path as a script
@@ -29,22 +40,60 @@ def main():
     seconds = {}
 
     def step_time(model):
+        def fit_seconds(n):
+            return fit_image(sphere_scene({"type": "diffuse"}, res=res), target, "material", model=model,
+                             params=PARAMS, spp=SPP, iterations=n).seconds
+
         def run():
-            result = fit_image(sphere_scene({"type": "diffuse"}, res=res), target, "material", model=model,
-                               params=PARAMS, spp=SPP, iterations=iterations)
-            # The fit's own clock (Adam steps and the final loss), least of the runs.
-            seconds[model] = min(seconds.get(model, float("inf")), result.seconds / result.iterations)
+            per_step = (fit_seconds(2 * iterations) - fit_seconds(iterations)) / iterations
+            seconds[model] = min(seconds.get(model, float("inf")), per_step)
         return run
 
     best_times([step_time("disney"), step_time("principled")], repeats)
     ours, ref = seconds["disney"], seconds["principled"]
     ratio = bench.line(f"prb step {res}x{res} {SPP} spp (s)", ours, ref)
+    relit = relighting(bench, fit_image, render_views, sphere_scene)
     bench.write_summary("\n".join([
-        "# Fitting from images: cost per Adam step", "",
-        f"`{bench.command}`: {res}x{res} pixels, {iterations} steps per fit, the best of {repeats} "
-        "fits after an untimed one (compilation). One step = prb render + backward pass + Adam update.",
-        "", bench.raw_lines(), "",
-        f"disney (ours) costs {ratio:.2f}x principled (the built-in) per step."]))
+        "# Fitting from images: cost per Adam step, relighting against dense-sample fits", "",
+        f"`{bench.command}`: cost at {res}x{res} pixels, (2 x {iterations} - {iterations}) steps, "
+        f"the best of {repeats} after an untimed run (compilation). One step = prb render + backward "
+        "pass + Adam update.", "", bench.raw_lines(), "",
+        f"disney (ours) costs {ratio:.2f}x principled (the built-in) per step.", "", relit]))
+
+
+def relighting(bench, fit_image, render_views, sphere_scene) -> str:
+    """Image fit vs fit() to 1e5 samples, relit: a line per material and model; the summary text."""
+    from shadelab.data import shared_path
+    from shadelab.fit import fit, sample_bsdf
+    from shadelab.fit.image_demo import RELIGHT, object_pixels, relit_rmse
+
+    folder = shared_path("rgl")
+    if folder is None:
+        print("# relighting skipped: ../shared/data/rgl (the shared RGL materials) is absent")
+        return "Relighting: skipped, no ../shared/data/rgl."
+    names = ["vch_golden_yellow_rgb"] if bench.quick else \
+        sorted(f[:-len(".bsdf")] for f in os.listdir(folder) if f.endswith(".bsdf"))
+    res, iterations = (48, 60) if bench.quick else (96, 200)
+    ratios = {}
+    for name in names:
+        measured = {"type": "measured", "filename": os.path.join(folder, name + ".bsdf")}
+        target = render_views(sphere_scene(measured, res=res), spp=256)[0]
+        relit = render_views(sphere_scene(measured, light=RELIGHT, res=res), spp=256)[0]
+        pixels = object_pixels(sphere_scene(measured, light=RELIGHT, res=res))
+        samples = sample_bsdf(measured, 100_000, seed=0)
+        for model in ("lafortune", "disney"):
+            image_fit = fit_image(sphere_scene({"type": "diffuse"}, res=res), target, "material", model=model,
+                                  lobes=2, spp=SPP, iterations=iterations)
+            dense = fit(samples, model=model, lobes=2)
+            ours = relit_rmse({"type": image_fit.model, **image_fit.params}, relit, pixels)
+            ref = relit_rmse({"type": dense.model, **dense.params}, relit, pixels)
+            ratios[(name, model)] = bench.line(f"relit RMSE image/dense {name[:18]} {model}", ours, ref,
+                                               note=f"   ({image_fit.seconds:.0f} s image fit)")
+    worst = {m: max(r for (n, mm), r in ratios.items() if mm == m) for m in ("lafortune", "disney")}
+    return (f"Relighting ({res}x{res}, {SPP} spp x {iterations} steps per descent; Lafortune nested "
+            f"through Phong and 1 lobe): the image fit's relit RMSE is at most {worst['lafortune']:.2f}x "
+            f"the dense fit's for the 2-lobe Lafortune and {worst['disney']:.2f}x for Disney over "
+            f"{len(names)} material(s) (bar 1.5x).")
 
 
 if __name__ == "__main__":

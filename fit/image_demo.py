@@ -56,3 +56,17 @@ def sphere_scene(bsdf: dict, light=KEY_LIGHT, cameras=((0.0, 0.0, 4.0),), res=RE
 def render_views(scene, spp=256, seed=0) -> list[np.ndarray]:
     """Each sensor's render (path tracing, ``spp``): the targets of a fit."""
     return [np.array(mi.render(scene, sensor=k, spp=spp, seed=seed + k)) for k in range(len(scene.sensors()))]
+
+
+def object_pixels(scene, threshold=0.99) -> np.ndarray:
+    """H x W bool: the pixels of sensor 0 wholly covered by the sphere (its BSDF)."""
+    from .image_scene import object_mask
+    return object_mask(scene, 0, [scene.shapes()[0].bsdf()]) > threshold
+
+
+def relit_rmse(bsdf: dict, relit: np.ndarray, pixels: np.ndarray, light=RELIGHT, spp=256) -> float:
+    """RMSE over ``pixels`` between the sphere with ``bsdf`` under ``light`` and ``relit`` (the
+    measured material's render there): how well a fit generalises to a light it never saw."""
+    from shadelab.metrics import rmse
+    image = render_views(sphere_scene(bsdf, light=light, res=relit.shape[0]), spp=spp)[0]
+    return float(rmse(image[pixels], relit[pixels]))

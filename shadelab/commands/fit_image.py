@@ -37,7 +37,15 @@ def add_arguments(parser) -> None:
     parser.add_argument("--loss", default="l2", choices=LOSSES)
     parser.add_argument("--iterations", type=positive_int, default=200)
     parser.add_argument("--spp", type=positive_int, default=16, help="samples per pixel per step")
-    parser.add_argument("--restarts", type=positive_int, default=1)
+    parser.add_argument("--restarts", type=positive_int, default=1,
+                        help="starts to descend from (default 1; a nested Lafortune fit's Phong stage)")
+    parser.add_argument("--start", metavar="FIT.json",
+                        help="start the model from a fit's JSON (shadelab fit or fit-image): its "
+                             "params, its model unless --model says another (default: the model's "
+                             "defaults)")
+    parser.add_argument("--flat", action="store_true",
+                        help="Lafortune: fit every lobe at once from the defaults (default: nested, "
+                             "through Phong and 1, 2, ... lobes, as shadelab fit)")
     parser.add_argument("--lr", type=float, default=0.05, help="Adam learning rate (default 0.05)")
     parser.add_argument("--no-mask", action="store_true",
                         help="count every pixel (default: only those where the BSDF is seen)")
@@ -57,6 +65,34 @@ def _targets(scene, items, defines):
         where, sep, image = item.rpartition("=")
         pairs.append((scenes.load_scene(where, defines), image) if sep else (k, item))
     return pairs
+
+
+def _start(path, model, lobes):
+    """(model, start params, lobes) from a fit's JSON; a file that is none is one line."""
+    from shadelab.fit.image_models import MODELS as FITTED
+    try:
+        with open(path, encoding="utf-8") as f:
+            saved = json.load(f)
+    except OSError as e:
+        raise ShadelabError(f"--start {path}: cannot read it ({e.strerror or e})") from None
+    except ValueError as e:
+        raise ShadelabError(f"--start {path}: not a fit's JSON ({e}); give the -o file of shadelab fit "
+                            "or fit-image") from None
+    if not (isinstance(saved, dict) and isinstance(saved.get("params"), dict) and saved.get("model") in FITTED):
+        raise ShadelabError(f"--start {path}: not a fit's JSON of one of {', '.join(FITTED)} (it needs "
+                            "\"model\" and \"params\")")
+    if model is not None and model != saved["model"]:
+        raise ShadelabError(f"--start {path} is a {saved['model']} fit but --model is {model}; drop "
+                            f"--model or start from a {model} fit")
+    start = dict(saved["params"])
+    folder = os.path.dirname(os.path.abspath(path))
+    for name, value in start.items():
+        # A fitted texture is named relative to its JSON.
+        if isinstance(value, dict) and value.get("type") == "bitmap" and "filename" in value:
+            start[name] = {**value, "filename": os.path.join(folder, value["filename"])}
+    if saved["model"] == "lafortune":
+        lobes = sum(1 for k in start if k.startswith("lobe") and k.endswith("_exponent"))
+    return saved["model"], start, lobes
 
 
 def run(args) -> int:
@@ -83,10 +119,14 @@ def _run(args) -> int:
     scene = scenes.load_scene(args.scene, defines)
     targets = _targets(scene, args.target, defines)
     params = [p.strip() for p in args.params.split(",") if p.strip()] if args.params else None
-    result = fit_image(scene, targets, args.bsdf, model=args.model, params=params, lobes=args.lobes,
+    model, start, lobes = args.model, None, args.lobes
+    if args.start:
+        model, start, lobes = _start(args.start, args.model, args.lobes)
+    result = fit_image(scene, targets, args.bsdf, model=model, params=params, lobes=lobes,
                        spp=args.spp, iterations=args.iterations, loss=args.loss, seed=args.seed,
                        progress=not args.quiet, restarts=args.restarts, lr=args.lr,
-                       mask=None if args.no_mask else "object")
+                       mask=None if args.no_mask else "object", start=start,
+                       nested=False if args.flat else None)
     writers = result.texture_writers(os.path.dirname(os.path.abspath(args.output)))
     writers.append(imageio.text_writer(args.output, result.to_json()))
     if args.xml:

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..metrics import rmse
 from . import describe
 
 TITLE = "Fitting from images: accuracy vs time"
@@ -41,13 +40,11 @@ class Study:
     """The targets and the novel view, rendered once; :meth:`run` is one fit and its errors."""
 
     def __init__(self, res):
-        from shadelab.fit.image_demo import RELIGHT, render_views, sphere_scene
-        from shadelab.fit.image_scene import object_mask
+        from shadelab.fit.image_demo import RELIGHT, object_pixels, render_views, sphere_scene
         self.res, self._scene, self._render = res, sphere_scene, render_views
-        self.relight = RELIGHT
         novel = sphere_scene(TRUTH, light=RELIGHT, res=res)
         self.novel = render_views(novel, spp=256)[0]
-        self.mask = object_mask(novel, 0, [novel.shapes()[0].bsdf()]) > 0.99
+        self.mask = object_pixels(novel)
         self._targets = {}
 
     def targets(self, views):
@@ -61,9 +58,8 @@ class Study:
         scene = self._scene({"type": "diffuse"}, cameras=cameras(views), res=self.res)
         result = fit_image(scene, list(enumerate(self.targets(views))), "material", model="disney",
                            params=PARAMS, spp=spp, iterations=iterations)
-        relit = self._render(self._scene({"type": "disney", **result.params}, light=self.relight,
-                                         res=self.res), spp=256)[0]
-        novel_error = rmse(relit[self.mask], self.novel[self.mask])
+        from shadelab.fit.image_demo import relit_rmse
+        novel_error = relit_rmse({"type": "disney", **result.params}, self.novel, self.mask)
         return parameter_error(result.params), novel_error, result.seconds
 
 

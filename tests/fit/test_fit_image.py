@@ -10,7 +10,8 @@ import pytest
 from shadelab import cli
 from shadelab.errors import ShadelabError
 from shadelab.fit import fit, fit_image, sample_bsdf
-from shadelab.fit.image_demo import KEY_LIGHT, RELIGHT, environment, render_views, sphere_scene
+from shadelab.fit.image_demo import (KEY_LIGHT, RELIGHT, environment, object_pixels, relit_rmse,
+                                     render_views, sphere_scene)
 from shadelab.fit.image_scene import object_mask
 
 from conftest import shared_path
@@ -145,11 +146,6 @@ def test_object_mask_is_the_spheres_disc():
 
 # ------------------------------------------------------------------- measured targets relit
 
-def _relit_error(bsdf, relit, mask):
-    image = render_views(sphere_scene(bsdf, light=RELIGHT), spp=256)[0]
-    return float(np.sqrt(np.mean((image[mask] - relit[mask]) ** 2)))
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("model", ["lafortune", "disney"])
 def test_measured_material_relit_as_well_as_a_dense_fit(model):
@@ -159,13 +155,12 @@ def test_measured_material_relit_as_well_as_a_dense_fit(model):
     measures all five shared RGL materials.)"""
     measured = {"type": "measured", "filename": shared_path("rgl", "vch_golden_yellow_rgb.bsdf")}
     target, relit = _target(measured), _target(measured, light=RELIGHT)
-    scene = sphere_scene(measured, light=RELIGHT)
-    mask = object_mask(scene, 0, [scene.shapes()[0].bsdf()]) > 0.99
+    mask = object_pixels(sphere_scene(measured, light=RELIGHT))
     from_image = fit_image(sphere_scene({"type": "diffuse"}), target, "material", model=model, lobes=2,
                            spp=8, iterations=200)
     from_samples = fit(sample_bsdf(measured, 100_000, seed=0), model=model, lobes=2)
-    e_image = _relit_error({"type": from_image.model, **from_image.params}, relit, mask)
-    e_samples = _relit_error({"type": from_samples.model, **from_samples.params}, relit, mask)
+    e_image = relit_rmse({"type": from_image.model, **from_image.params}, relit, mask)
+    e_samples = relit_rmse({"type": from_samples.model, **from_samples.params}, relit, mask)
     print(f"{model}: relit RMSE image fit {e_image:.4g}, 1e5-sample fit {e_samples:.4g}")
     assert e_image <= 1.5 * e_samples
 
@@ -265,6 +260,41 @@ def test_non_finite_target(cli_files, capsys):
     mi.Bitmap(image).write(str(bad))
     _fails(capsys, ["fit-image", scene, "--target", str(bad), "--bsdf", "mat", "-o", str(folder / "o.json")],
            "2 non-finite pixels")
+
+
+def test_cli_starts_from_a_dense_fits_json(cli_files, tmp_path, capsys):
+    """--start takes shadelab fit's JSON (model and params); one tiny step keeps it."""
+    folder, scene, good = cli_files
+    dense = fit(sample_bsdf(DISNEY, 2000, seed=0), model="lafortune", lobes=1, iterations=40, restarts=1)
+    start = tmp_path / "dense.json"
+    start.write_text(dense.to_json())
+    out = tmp_path / "from_dense.json"
+    assert cli.main(["fit-image", scene, "--target", str(good), "--bsdf", "mat", "--start", str(start),
+                     "--iterations", "1", "--lr", "1e-7", "--spp", "1", "-o", str(out), "--quiet"]) == 0
+    saved = json.loads(out.read_text())
+    assert saved["model"] == "lafortune" and "lobe1_ks" not in saved["params"]
+    assert abs(saved["params"]["lobe0_exponent"] - dense.params["lobe0_exponent"]) < 1e-3
+    # The same lobe, in the image fit's gauge (C / max |C_k|): C_z / C_x is kept.
+    got = np.array(saved["params"]["lobe0_cz"]["value"]) / np.array(saved["params"]["lobe0_cx"]["value"])
+    want = np.array(dense.params["lobe0_cz"]["value"]) / np.array(dense.params["lobe0_cx"]["value"])
+    np.testing.assert_allclose(got, want, rtol=1e-4)
+    capsys.readouterr()
+
+
+def test_cli_bad_start(cli_files, tmp_path, capsys):
+    folder, scene, good = cli_files
+    base = ["fit-image", scene, "--target", str(good), "--bsdf", "mat", "-o", str(tmp_path / "o.json")]
+    _fails(capsys, base + ["--start", str(tmp_path / "missing.json")], "missing.json", "cannot read")
+    garbage = tmp_path / "garbage.json"
+    garbage.write_text("{not json")
+    _fails(capsys, base + ["--start", str(garbage)], "garbage.json", "not a fit's JSON")
+    other = tmp_path / "other.json"
+    other.write_text(json.dumps({"model": "diffuse", "params": {}}))
+    _fails(capsys, base + ["--start", str(other)], "other.json", "phong")
+    phong = tmp_path / "phong.json"
+    phong.write_text(json.dumps({"model": "phong", "params": {"exponent": 20.0}}))
+    _fails(capsys, base + ["--start", str(phong), "--model", "disney"], "phong fit", "--model is disney")
+    assert not (tmp_path / "o.json").exists()
 
 
 def test_sensor_index_out_of_range():
