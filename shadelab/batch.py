@@ -27,6 +27,8 @@ import io
 import json
 import logging
 import os
+import signal
+import threading
 import time
 from dataclasses import dataclass
 
@@ -234,8 +236,18 @@ def dask_client(workers: int | None, scheduler: str | None):
         return client, None, client.close
     cores = os.cpu_count() or 1
     n = workers or cores
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                           silence_logs=logging.ERROR)
+    # The worker processes start with SIGINT ignored (inherited; Python then installs no
+    # KeyboardInterrupt handler of its own): a terminal's Ctrl-C reaches the whole process
+    # group, and only this process should answer it, with its one line, not every worker
+    # with a traceback. The client's own handler is put back at once.
+    main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+    try:
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                               silence_logs=logging.ERROR)
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGINT, previous)
     client = Client(cluster)
 
     def close():

@@ -212,19 +212,28 @@ def test_batch_interrupted_before_any_pair_says_nothing_was_kept(tmp_path, monke
 
 
 @pytest.mark.slow
-def test_ctrl_c_to_a_batch_process_keeps_the_saved_pairs_and_says_so(tmp_path):
-    """A real SIGINT to the client process once two pairs are saved."""
+@pytest.mark.parametrize("group", [False, True], ids=["client", "process-group"])
+def test_ctrl_c_to_a_batch_process_keeps_the_saved_pairs_and_says_so(tmp_path, group):
+    """A real SIGINT once two pairs are saved: to the client process, or to its whole process
+    group as a terminal's Ctrl-C is (the Dask worker processes ignore it: no worker prints a
+    traceback of its own, the client's line is all of stderr)."""
     import time
     sources = _batch_sources(tmp_path, 3)
     out = tmp_path / "out"
     argv = [sys.executable, "-m", "shadelab", "fit", *sources, "--models", "phong,lafortune:1", "-o", str(out),
             "--workers", "2", *QUICK_FIT]
-    proc = subprocess.Popen(argv, cwd=REPOSITORY, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(argv, cwd=REPOSITORY, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=group)
     deadline = time.time() + 240
     while time.time() < deadline and len(os.listdir(out / "pairs") if (out / "pairs").exists() else []) < 2:
         time.sleep(0.1)
-    proc.send_signal(signal.SIGINT)
+    if group:
+        os.killpg(proc.pid, signal.SIGINT)
+    else:
+        proc.send_signal(signal.SIGINT)
     _, stderr = proc.communicate(timeout=120)
+    if group:
+        assert len(stderr.strip().splitlines()) == 1, stderr
     saved = len(os.listdir(out / "pairs"))
     assert proc.returncode == 130, stderr
     assert 2 <= saved < 6, "the batch was to be interrupted mid-run"
