@@ -7,8 +7,9 @@ Cost: one Adam step of ``shadelab.fit.fit_image`` (a ``prb`` render with its bac
 and the update) on the image_demo sphere, fitting base colour, roughness and metallic, with
 the BSDF replaced by ``disney`` (ours, a Python/Dr.Jit plugin) or by the built-in
 ``principled`` (reference, C++): the same scene, target, spp, seed and optimiser. A step's
-time is the difference of two fits' wall times (2N and N steps) over N: compilation, the
-mask and the final loss cancel.
+time is the fit's own ``step_seconds``, the median over its steps but each window's first
+(which may record the frozen step): compilation, recordings, the mask and the final loss are
+left out.
 
 Relighting: each shared RGL material (``../shared/data/rgl``; --quick: vch_golden_yellow at
 48x48, fewer steps) is rendered on the sphere under the key light; a 2-lobe Lafortune
@@ -40,13 +41,10 @@ def main():
     seconds = {}
 
     def step_time(model):
-        def fit_seconds(n):
-            return fit_image(sphere_scene({"type": "diffuse"}, res=res), target, "material", model=model,
-                             params=PARAMS, spp=SPP, iterations=n).seconds
-
         def run():
-            per_step = (fit_seconds(2 * iterations) - fit_seconds(iterations)) / iterations
-            seconds[model] = min(seconds.get(model, float("inf")), per_step)
+            result = fit_image(sphere_scene({"type": "diffuse"}, res=res), target, "material", model=model,
+                               params=PARAMS, spp=SPP, iterations=iterations)
+            seconds[model] = min(seconds.get(model, float("inf")), result.step_seconds)
         return run
 
     best_times([step_time("disney"), step_time("principled")], repeats)
@@ -55,9 +53,9 @@ def main():
     relit = relighting(bench, fit_image, render_views, sphere_scene)
     bench.write_summary("\n".join([
         "# Fitting from images: cost per Adam step, relighting against dense-sample fits", "",
-        f"`{bench.command}`: cost at {res}x{res} pixels, (2 x {iterations} - {iterations}) steps, "
-        f"the best of {repeats} after an untimed run (compilation). One step = prb render + backward "
-        "pass + Adam update.", "", bench.raw_lines(), "",
+        f"`{bench.command}`: cost at {res}x{res} pixels, the median step of a {iterations}-step fit "
+        f"(each window's first apart), the least of {repeats} fits after an untimed one (compilation). "
+        "One step = prb render + backward pass + Adam update.", "", bench.raw_lines(), "",
         f"disney (ours) costs {ratio:.2f}x principled (the built-in) per step.", "", relit]))
 
 

@@ -23,7 +23,7 @@ from __future__ import annotations
 import gc
 import time
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import drjit as dr
 import mitsuba as mi
@@ -61,6 +61,9 @@ class ImageFitResult(FitResult):
 
     textures: dict = field(default_factory=dict)
     views: int = 0
+    # Median wall time of an Adam step (render, backward pass, update), a window's first
+    # step apart (it may record the frozen step anew); 0 when no such step ran.
+    step_seconds: float = 0.0
 
     def to_json(self) -> str:
         import json
@@ -68,7 +71,7 @@ class ImageFitResult(FitResult):
         return json.dumps(d, indent=2)
 
     def to_xml(self) -> str:
-        plain = FitResult(**{k: v for k, v in self.__dict__.items() if k not in ("textures", "views")})
+        plain = FitResult(**{f.name: getattr(self, f.name) for f in fields(FitResult)})
         plain.params = {k: v for k, v in self.params.items() if k not in self.textures}
         lines = plain.to_xml().splitlines()
         lines[1] = (f"    <!-- shadelab fit-image: {self.loss_name} loss {self.loss:.6g} on "
@@ -280,6 +283,7 @@ class _Run:
         self.windows = -(-self.iterations // WINDOW)
         self.decay = LR_DECAY_TO ** (1.0 / self.windows)
         self.descents = 0
+        self.step_times = []
 
 
 def _descend(problem, run, starts, rng) -> list[tuple]:
@@ -306,11 +310,14 @@ def _descend(problem, run, starts, rng) -> list[tuple]:
         try:
             for it in range(0 if evaluate_only else run.iterations):
                 seed_it = (run.seed * 7919 + run.descents) * 100_003 + it
+                began = time.perf_counter()
                 value = step(opt, scenes, problem.scene_params, problem.targets, problem.masks,
                              mi.UInt32(seed_it % 2 ** 31))
+                history.append(float(value.array[0]))
+                if it % WINDOW:          # a window's first step may be a new recording
+                    run.step_times.append(time.perf_counter() - began)
                 if (it + 1) % WINDOW == 0:
                     _set_learning_rates(opt, problem, run.lr * run.decay ** ((it + 1) // WINDOW))
-                history.append(float(value.array[0]))
                 if run.bar is not None:
                     run.bar.update(1)
                     run.bar.set_postfix(loss=f"{history[-1]:.4g}")
@@ -452,7 +459,9 @@ def fit_image(scene, target, bsdf, model=None, params=None, lobes=2, spp=16, ite
                             "the targets' exposure and the lights")
     final, fitted = best[0], best[1]
     problem.assign(fitted)
-    return _result(problem, fitted, final, history, seconds, loss, restart_losses)
+    result = _result(problem, fitted, final, history, seconds, loss, restart_losses)
+    result.step_seconds = float(np.median(run.step_times)) if run.step_times else 0.0
+    return result
 
 
 def _result(problem, fitted, final, history, seconds, loss, restart_losses) -> ImageFitResult:

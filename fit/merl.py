@@ -154,11 +154,10 @@ def write_merl(path: str, fn) -> None:
                             f"expected ({int(above.sum())}, 3)")
     ok = np.isfinite(v).all(axis=1) & (v >= 0).all(axis=1)
     values[np.flatnonzero(above)[ok]] = v[ok] / SCALE
-    tmp = path + ".tmp"
-    with open(tmp, "wb") as out:
-        out.write(np.array(SHAPE, dtype="<i4").tobytes())
-        out.write(np.ascontiguousarray(values.T, dtype="<f8").tobytes())
-    os.replace(tmp, path)
+    # Written whole or not at all, as every shadelab output (a temporary renamed over it).
+    from shadelab.imageio import commit, text_writer
+    commit([text_writer(path, np.array(SHAPE, dtype="<i4").tobytes()
+                        + np.ascontiguousarray(values.T, dtype="<f8").tobytes())])
 
 
 def _is_bsdf(obj):

@@ -22,6 +22,7 @@ a pair that fails for a reason of its own (bad data) becomes ``status`` ``error:
 from __future__ import annotations
 
 import csv
+import functools
 import hashlib
 import io
 import json
@@ -86,9 +87,30 @@ def parse_models(text: str) -> list[ModelSpec]:
     return specs
 
 
+@functools.lru_cache(maxsize=1)
+def code_digest() -> str:
+    """A digest of shadelab's own Python sources (core, plugins, fitter): part of every result
+    key, so that a result computed by other code (an upgrade, an edited model) is not reused."""
+    import shadelab
+    import shadelab.fit
+    import shadelab.plugins
+    h = hashlib.sha256()
+    for package in (shadelab, shadelab.plugins, shadelab.fit):
+        root = os.path.dirname(os.path.abspath(package.__file__))
+        for folder, dirs, files in sorted(os.walk(root)):
+            dirs.sort()
+            for name in sorted(f for f in files if f.endswith(".py")):
+                path = os.path.join(folder, name)
+                h.update(os.path.relpath(path, root).encode() + b"\0")
+                with open(path, "rb") as f:
+                    h.update(f.read())
+    return h.hexdigest()[:16]
+
+
 def pair_key(content_hash: str, spec: ModelSpec, options: dict) -> str:
-    """The identity of a result: the source's bytes, the model, the options that change it."""
-    text = json.dumps({"source": content_hash, "model": spec.label,
+    """The identity of a result: the source's bytes, the model, the options that change it,
+    and the code that computes it."""
+    text = json.dumps({"source": content_hash, "model": spec.label, "code": code_digest(),
                        "options": {k: options[k] for k in RESULT_OPTIONS}}, sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 

@@ -57,7 +57,8 @@ def scene_hash(spec: str) -> str:
 
 
 def combo_key(content: str, combo: dict, options: dict) -> str:
-    text = json.dumps({"scene": content, "parameters": combo, "options": options}, sort_keys=True)
+    text = json.dumps({"scene": content, "parameters": combo, "options": options, "code": batch.code_digest()},
+                      sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 

@@ -69,6 +69,18 @@ def test_key_names_the_content_model_and_result_options():
         assert batch.pair_key("abc", batch.ModelSpec("phong"), changed) != key, name
 
 
+def test_key_names_the_code(tmp_path, monkeypatch):
+    """Other code (an upgrade, an edited model) is another result: its key differs, and a
+    rerun refits instead of reusing what the old code saved."""
+    options = {"samples": 500, "seed": 0, "loss": "log", "matrix": "diagonal", "iterations": 60, "restarts": 1,
+               "max_theta": 80.0}
+    digest = batch.code_digest()
+    assert len(digest) == 16 and digest == batch.code_digest()
+    key = batch.pair_key("abc", batch.ModelSpec("phong"), options)
+    monkeypatch.setattr(batch, "code_digest", lambda: "0123456789abcdef")
+    assert batch.pair_key("abc", batch.ModelSpec("phong"), options) != key
+
+
 def test_local_batch_writes_table_fits_and_errors(tmp_path, capsys):
     sources = _sources(tmp_path)
     bad = tmp_path / "broken.csv"

@@ -44,6 +44,8 @@ def test_recovers_disney_sphere_from_one_image():
     _assert_recovered(result.params)
     print(f"disney recovery: {result.seconds:.1f} s, loss {result.loss:.3g}")
     assert result.model == "disney" and len(result.history) == 120
+    # The median step leaves out recordings, the mask and the final loss: below the mean.
+    assert 0 < result.step_seconds < result.seconds / len(result.history)
     # What the fit returns renders: the params load as the plugin, the XML too.
     mi.load_dict({"type": result.model, **result.params})
     mi.load_string(result.to_xml().replace("<bsdf", '<bsdf version="3.0.0"', 1))
