@@ -399,8 +399,9 @@ def fit_image(scene, target, bsdf, model=None, params=None, lobes=2, spp=16, ite
     with ``max_depth``). ``frozen``: record the step once with ``dr.freeze`` (False: trace it
     anew each step). ``nested``: fit a Lafortune model through Phong and 1, 2, ... lobes, as
     fit() does (default: for ``model="lafortune"`` with neither ``params`` nor ``start``);
-    ``restarts`` then applies to the Phong stage, ``iterations`` to each descent. The
-    scene's BSDF keeps the fitted values.
+    ``restarts`` then applies to the Phong stage, ``iterations`` to each descent; the
+    result's ``history`` is the kept path's (Phong, 1 lobe, ...) and ``restart_losses`` each
+    stage's best loss. The scene's BSDF keeps the fitted values.
     """
     if loss not in LOSSES:
         raise ShadelabError(f"unknown loss '{loss}': choose one of {', '.join(LOSSES)}")
