@@ -62,6 +62,10 @@ def normal_equations(objective, theta):
             jac_t = np.empty((len(used[ch]), rows.size), dtype=np.float32)
             for i, k in enumerate(used[ch]):
                 jac_t[i] = np.array(columns[k][ch], dtype=np.float32)
+            # A derivative that overflowed float32 (a lobe of exponent 1e4 and more, far
+            # from its peak's samples) says nothing usable: 0, so that the step is damped
+            # in that parameter instead of every entry of J^T J turning NaN.
+            jac_t[~np.isfinite(jac_t)] = 0.0
             # Each row scaled to max |.| = 1 before the float32 product: a parameter far
             # out (a lobe's huge exponent) has derivatives whose squares overflow float32.
             s = np.max(np.abs(jac_t), axis=1, initial=0.0).astype(np.float64)
