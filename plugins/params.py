@@ -152,6 +152,10 @@ _DECLARATIONS = {
               "schlick (Burley 2012) or dielectric (as Mitsuba's principled)",
               ("schlick", "dielectric")))
     ),
+    "merl": (
+        _p("filename", "string", None, None, None, False,
+           "the MERL .binary table (Matusik et al. 2003: 90 x 90 x 180 RGB bins); required"),
+    ),
     "cosspot": _PLACEMENT + (
         _p("exponent", "float", 0.0, None, 1.0, True, "n of the cos^n falloff"),
         _p("cutoff_angle", "float", 0.0, 90.0, 30.0, True, "cutoff angle theta in degrees",
@@ -193,6 +197,12 @@ _DECLARATIONS = {
         _p("density", "float", 0.0, None, 0.1, False, "exp, exp2: fog density per unit depth"),
     ),
 }
+
+
+# Plugins that render a measured data file (their required ``filename``) and so have nothing to
+# show at their defaults: the explorer takes them as sources, not as models with controls, and
+# the default scene has no sphere for them.
+MEASURED = ("merl",)
 
 
 def plugin_names() -> tuple[str, ...]:

@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from shadelab.errors import ShadelabError
-from shadelab.plugins.params import Param, declarations
+from shadelab.plugins.params import MEASURED, Param, declarations
 from shadelab.scenes import bsdf_xml, xml_attr
 
 # Mitsuba 3.9.1's principled BSDF, as its documentation states it: every parameter in [0, 1],
@@ -157,10 +157,11 @@ def is_bsdf(obj):
 
 
 def analytic_materials() -> list[Material]:
-    """Every registered shadelab BSDF (with declarations) and principled."""
+    """Every registered shadelab BSDF (with declarations) and principled; measured-data
+    plugins (``merl``) need a file, so they are no models of their own."""
     from shadelab import plugins
     out = []
-    for name in plugins.registered("bsdfs") + ["principled"]:
+    for name in [n for n in plugins.registered("bsdfs") if n not in MEASURED] + ["principled"]:
         try:
             params = expand(plugin_declarations(name))
         except KeyError:        # a plugin without declarations: listed, at its own defaults

@@ -142,8 +142,10 @@ def test_default_scene_renders_one_sphere_per_available_model(tmp_path):
     import shadelab.plugins
     mod = scenes.load_python_module(os.path.join(scenes.SCENES_DIR, "default.py"))
     labels = [label.split()[0] for label, _ in mod.available_materials()]
+    from shadelab.plugins.params import MEASURED
     for name in shadelab.plugins.registered("bsdfs"):
-        assert name in labels, f"the default scene has no sphere for {name}"
+        # merl renders a measured table, which the demo does not ship (a MERL file is 35 MB).
+        assert name in labels or name in MEASURED, f"the default scene has no sphere for {name}"
     assert run_cli("render", "default", "-o", tmp_path / "d", "--spp", 1, "--res", "96x32") == 0
 
 

@@ -18,10 +18,13 @@ import pytest
 from checks import REPOSITORY as REPO
 from shadelab import plugins
 from shadelab.explore import models, render
+from shadelab.plugins.params import MEASURED
 
 FIT_JSON = os.path.join(REPO, "scenes", "materials", "rgl_golden_yellow_lafortune2.json")
 FITTED = "fitted: rgl_golden_yellow_lafortune2"
-ANALYTIC = plugins.registered("bsdfs") + ["principled"]
+# Measured-data plugins (merl) need a file: they come as sources, not as models.
+SHADELAB_MODELS = [n for n in plugins.registered("bsdfs") if n not in MEASURED]
+ANALYTIC = SHADELAB_MODELS + ["principled"]
 
 
 @pytest.fixture(scope="module")
@@ -78,7 +81,7 @@ def test_models_lists_every_shadelab_bsdf_principled_and_sources(catalogue):
             assert {"name", "kind", "min", "max", "default"} <= set(p)
 
 
-@pytest.mark.parametrize("model", plugins.registered("bsdfs"))
+@pytest.mark.parametrize("model", SHADELAB_MODELS)
 def test_controls_are_the_plugins_own_declarations(catalogue, model):
     from shadelab.plugins.params import declarations
     declared = {p.name: p for p in models.expand(declarations(model))}
