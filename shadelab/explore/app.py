@@ -119,12 +119,8 @@ class Explorer:
         return material, self.bsdfs.get(material, values), values
 
     def renderable(self, model, params):
-        """The loaded plugin of a request, for a scene; a MERL table has none."""
-        material, bsdf, _ = self.bsdf(model, params)
-        if material.plugin is None and not models.is_bsdf(bsdf):
-            raise ShadelabError(f"{material.name} is a MERL table, which Mitsuba cannot render; "
-                                "fit a model to it (`shadelab fit`) and load the fit")
-        return bsdf
+        """The loaded plugin of a request, for a scene (measured materials included)."""
+        return self.bsdf(model, params)[1]
 
     def close(self):
         self.worker.shutdown()

@@ -8,8 +8,9 @@ of Mitsuba 3.9.1's documentation, in the same ``Param`` class.
 Values are always computed by the real plugins: ``mi.load_dict({"type": model, **params})``
 then ``bsdf.eval(ctx, si, wo)``, vectorised over directions (through the fitter's
 ``bsdf_function``, which divides out cos(theta_o)). Measured sources are materials too:
-an RGL ``.bsdf`` or an XML ``<bsdf>`` is a loaded Mitsuba BSDF without controls, a MERL
-table a lookup function, a fit JSON its plugin with the fitted values as the starting point.
+an RGL ``.bsdf``, a MERL ``.binary`` (shadelab's ``merl`` plugin) or an XML ``<bsdf>`` is a
+loaded Mitsuba BSDF without controls, a fit JSON its plugin with the fitted values as the
+starting point.
 
 Every call into Mitsuba here must come from one thread (the app runs them on a single
 worker): loaded objects are cached and updated in place through ``mi.traverse``.
@@ -128,9 +129,9 @@ def control(p, default=None) -> dict:
 class Material:
     """One entry of the model list.
 
-    ``plugin``: the Mitsuba plugin type (None for a MERL table); ``params``: the controls'
-    declarations; ``defaults``: starting values (a fit's, else the declarations');
-    ``fixed``: a loaded mi.BSDF or a lookup function for a measured material without controls.
+    ``plugin``: the Mitsuba plugin type (None for a measured material); ``params``: the
+    controls' declarations; ``defaults``: starting values (a fit's, else the declarations');
+    ``fixed``: the loaded mi.BSDF of a measured material, which has no controls.
     """
 
     name: str
@@ -158,7 +159,7 @@ def is_bsdf(obj):
 
 def analytic_materials() -> list[Material]:
     """Every registered shadelab BSDF (with declarations) and principled; measured-data
-    plugins (``merl``) need a file, so they are no models of their own."""
+    plugins (``merl``) need a file, so they come as sources instead."""
     from shadelab import plugins
     out = []
     for name in [n for n in plugins.registered("bsdfs") if n not in MEASURED] + ["principled"]:
@@ -173,7 +174,7 @@ def analytic_materials() -> list[Material]:
 def load_source(path: str, display: str | None = None) -> Material:
     """A measured ("measured: name") or fitted ("fitted: name") material from a file.
 
-    .binary: MERL (shadelab.fit.merl); .bsdf: RGL through Mitsuba's ``measured``; .xml: one
+    .binary: MERL (the ``merl`` plugin); .bsdf: RGL through Mitsuba's ``measured``; .xml: one
     <bsdf> (shadelab.fit.sources); .json: a shadelab fit (FitResult), the fitted plugin with
     the fitted values as its starting point. ``display`` names it (default: the file stem).
     """
@@ -188,13 +189,15 @@ def load_source(path: str, display: str | None = None) -> Material:
 
 
 def _load_source(path, display):
-    from shadelab.fit import FitResult, load_merl
+    from shadelab.fit import FitResult
     from shadelab.fit.sources import bsdf_from_file
 
     ext = os.path.splitext(path)[1].lower()
     stem = display or os.path.splitext(os.path.basename(path))[0]
     if ext == ".binary":
-        return Material(f"measured: {stem}", None, fixed=load_merl(path), source=path)
+        xml = f'<bsdf type="merl">\n    <string name="filename" value="{xml_attr(os.path.abspath(path))}"/>\n</bsdf>\n'
+        return Material(f"measured: {stem}", None, fixed=load({"type": "merl", "filename": path}),
+                        source=path, xml=xml)
     if ext == ".bsdf":
         return Material(f"measured: {stem}", None, fixed=bsdf_from_file(path), source=path)
     if ext == ".xml":
@@ -282,11 +285,8 @@ def to_xml(material: Material, values: dict) -> str:
     if material.plugin is None:
         if material.xml is not None:
             return material.xml
-        if is_bsdf(material.fixed):
-            return (f'<bsdf type="measured">\n    <string name="filename" '
-                    f'value="{xml_attr(os.path.abspath(material.source))}"/>\n</bsdf>\n')
-        raise ShadelabError(f"{material.name} is a MERL table, which has no Mitsuba plugin; "
-                            "fit a model to it (`shadelab fit`) and export the fit")
+        return (f'<bsdf type="measured">\n    <string name="filename" '
+                f'value="{xml_attr(os.path.abspath(material.source))}"/>\n</bsdf>\n')
     return bsdf_xml(material.plugin, {p.name: values[p.name] for p in material.controls})
 
 
@@ -375,12 +375,10 @@ def load(d: dict):
         raise ShadelabError(f"{d.get('type')}: {mitsuba_message(e)}") from None
 
 
-def brdf_function(bsdf_or_table):
-    """f(wi, wo) -> (N, 3) numpy BRDF values (without the cosine) of a BSDF or a MERL table."""
-    if is_bsdf(bsdf_or_table):
-        from shadelab.fit import bsdf_function
-        return bsdf_function(bsdf_or_table)
-    return bsdf_or_table
+def brdf_function(bsdf):
+    """f(wi, wo) -> (N, 3) numpy BRDF values (without the cosine) of a loaded BSDF."""
+    from shadelab.fit import bsdf_function
+    return bsdf_function(bsdf)
 
 
 # --- views ------------------------------------------------------------------------------
@@ -416,12 +414,10 @@ def lobe_surface(f, theta_i_deg: float, n_theta: int, n_phi: int):
     return [r * wo[:, k].reshape(t.shape) for k in range(3)], r
 
 
-def directional_albedo(bsdf_or_table, n_theta: int = 46, spp: int = 4096, seed: int = 0):
-    """rho(theta_i) = integral f cos(theta_o) dwo, per channel, for theta_i in [0, 90) degrees.
-
-    A Mitsuba BSDF: the mean of its sample weights (importance sampled, as pbrt-v4's energy
-    test); a MERL table: the mean of pi f over cosine-distributed directions (stratified).
-    """
+def directional_albedo(bsdf, n_theta: int = 46, spp: int = 4096, seed: int = 0):
+    """rho(theta_i) = integral f cos(theta_o) dwo, per channel, for theta_i in [0, 90) degrees:
+    the mean of the BSDF's sample weights over stratified samples (importance sampled, as
+    pbrt-v4's energy test; a MERL table samples the cosine, so its weights are pi f)."""
     import drjit as dr
     import mitsuba as mi
 
@@ -433,17 +429,12 @@ def directional_albedo(bsdf_or_table, n_theta: int = 46, spp: int = 4096, seed: 
     u = np.tile(u, (n_theta, 1))
     ti = np.repeat(np.radians(theta_i), m * m)
     wi = np.stack([np.sin(ti), np.zeros_like(ti), np.cos(ti)], axis=1)
-    if is_bsdf(bsdf_or_table):
-        si = dr.zeros(mi.SurfaceInteraction3f, len(wi))
-        si.wi = mi.Vector3f(*wi.T)
-        si.n = mi.Normal3f(0, 0, 1)
-        si.sh_frame = mi.Frame3f(si.n)
-        si.uv = mi.Point2f(0.5, 0.5)
-        sample1 = mi.Float(rng.random(len(wi)))
-        _, weight = bsdf_or_table.sample(mi.BSDFContext(), si, sample1, mi.Point2f(*u.T))
-        w = np.nan_to_num(np.array(mi.Color3f(weight), dtype=np.float64).T)
-    else:
-        r, phi = np.sqrt(u[:, 0]), 2 * np.pi * u[:, 1]
-        wo = np.stack([r * np.cos(phi), r * np.sin(phi), np.sqrt(np.maximum(1 - u[:, 0], 0))], 1)
-        w = np.pi * np.nan_to_num(np.asarray(bsdf_or_table(wi, wo), dtype=np.float64))
+    si = dr.zeros(mi.SurfaceInteraction3f, len(wi))
+    si.wi = mi.Vector3f(*wi.T)
+    si.n = mi.Normal3f(0, 0, 1)
+    si.sh_frame = mi.Frame3f(si.n)
+    si.uv = mi.Point2f(0.5, 0.5)
+    sample1 = mi.Float(rng.random(len(wi)))
+    _, weight = bsdf.sample(mi.BSDFContext(), si, sample1, mi.Point2f(*u.T))
+    w = np.nan_to_num(np.array(mi.Color3f(weight), dtype=np.float64).T)
     return theta_i, w.reshape(n_theta, m * m, 3).mean(axis=1)

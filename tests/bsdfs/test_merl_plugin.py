@@ -4,8 +4,10 @@ Tables are written by ``shadelab.fit.write_merl`` from Mitsuba's own BSDFs (``di
 glossy ``roughplastic``); the plugin's values are checked against the fitter's numpy lookup
 (``load_merl``), which it shares no lookup code with, and against the BSDF a table was written
 from. Sampling by mitsuba.chi2, albedo from sampled weights, bad files through the real CLI,
-and a render against ``diffuse``.
+the explorer's sphere and a render against ``diffuse``.
 """
+import gc
+import io
 
 import drjit as dr
 import mitsuba as mi
@@ -229,3 +231,32 @@ def test_render_matches_diffuse_within_noise(tables):
     noise = np.sqrt(np.mean((other_seed - reference) ** 2)) / scale
     assert reference.mean() > 0.05
     assert error < 0.1 * noise, (error, noise)
+
+
+def test_explorer_renders_the_sphere_of_a_merl_material(tables):
+    from fastapi.testclient import TestClient
+    from shadelab.explore.app import create_app
+    with TestClient(create_app([tables["diffuse"]]), raise_server_exceptions=False) as client:
+        models = {m["name"]: m for m in client.get("/api/models").json()["models"]}
+        assert "merl" not in models                          # needs a file: a source, not a model
+        entry = models["measured: diffuse"]
+        assert entry["renders"] and entry["params"] == []
+        images = {}
+        for model, params in (("measured: diffuse", {}),
+                              ("phong", {"diffuse_reflectance": 0.5, "specular_reflectance": 0.0})):
+            r = client.post("/api/sphere", json={"model": model, "params": params, "width": 48, "spp": 16})
+            assert r.status_code == 200 and r.headers["content-type"] == "image/png", r.text
+            images[model] = _png(r.content)
+        merl_image, phong_image = images.values()
+        assert merl_image.max() > 50                         # lit, not black
+        # phong with k_s = 0 samples and weighs as diffuse: the same paths, the same pixels.
+        assert np.abs(merl_image - phong_image).mean() < 1.0
+        xml = client.post("/api/export", json={"model": "measured: diffuse"}).json()["xml"]
+        assert 'type="merl"' in xml
+        assert mi.load_string(xml.replace("<bsdf", '<bsdf version="3.0.0"', 1)) is not None
+    gc.collect()
+
+
+def _png(data):
+    from PIL import Image
+    return np.asarray(Image.open(io.BytesIO(data)).convert("RGB"), dtype=np.float64)

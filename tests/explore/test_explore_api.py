@@ -315,15 +315,15 @@ def test_uploaded_merl_table_is_measured_and_its_slice_is_the_lookup(client, tmp
     write_merl(str(path), {"type": "phong", "diffuse_reflectance": {"type": "rgb", "value": [0.6, 0.1, 0.1]}})
     with open(path, "rb") as f:
         entry = client.post("/api/sources?filename=red_phong.binary", content=f.read()).json()
-    assert entry["name"] == "measured: red_phong" and entry["params"] == [] and not entry["renders"]
+    assert entry["name"] == "measured: red_phong" and entry["params"] == [] and entry["renders"]
     r = client.post("/api/slice", json={"model": entry["name"], "theta_i_deg": 30.0, "n": 64}).json()
     theta_o = np.radians(r["theta_o_deg"])
     wo = np.stack([-np.sin(theta_o), 0 * theta_o, np.cos(theta_o)], 1)
     wi = np.tile([math.sin(math.radians(30)), 0, math.cos(math.radians(30))], (64, 1))
     assert np.allclose(r["f"], np.nan_to_num(load_merl(str(path))(wi, wo)))
-    # A table has no plugin: the sphere says so instead of rendering something else.
-    sphere = client.post("/api/sphere", json={"model": entry["name"]})
-    assert sphere.status_code == 400 and "MERL" in sphere.json()["error"]
+    # The table renders through the merl plugin (tests/bsdfs/test_merl_plugin.py compares it).
+    sphere = client.post("/api/sphere", json={"model": entry["name"], "width": 32, "spp": 4})
+    assert sphere.status_code == 200 and sphere.headers["content-type"] == "image/png"
 
 
 def test_rgl_measured_material_loads_and_exports(client):
