@@ -3,7 +3,7 @@
 The spheres are rendered by evaluating the BRDF per pixel for one directional light
 (orthographic view, radiance L = f(wi, wo) E cos(theta_o)): the exact solution of the
 rendering equation for that light, noise-free, and the same code path for every source
-(a MERL table has no Mitsuba plugin, a Mitsuba BSDF and a fitted model do).
+(a MERL table, a Mitsuba BSDF and a fitted model alike; no render noise).
 """
 from __future__ import annotations
 

@@ -223,7 +223,7 @@ const lobe = new View(async () => {
 // The sphere: a fast low-spp image first, then the refined one unless the state moved on.
 const sphere = new View(async (view) => {
   const m = model($("model").value);
-  if (!m.renders) { status(`${m.name}: Mitsuba cannot render a MERL table; fit a model to it`); return; }
+  if (!m.renders) { status(`${m.name}: this material has no Mitsuba plugin to render it; fit a model to it`); return; }
   for (const spp of [SPP_FAST, SPP_FINAL]) {
     if (view.dirty) return;
     const body = { ...current(), width: 256, light: $("light").value, spp };
@@ -261,7 +261,7 @@ const compare = new View(async () => {
     plotConfig);
   stamp($("slice-diff"));
   if (!model(a.model).renders || !model(b.model).renders) {
-    status("a MERL table has no Mitsuba plugin: the images need two renderable materials");
+    status("the images need two materials with a Mitsuba plugin");
     return;
   }
   const image = { width: 256, light: $("light").value, spp: 32 };
@@ -305,7 +305,7 @@ const ies = new View(async () => {
 const shadingViews = ["flat", "gouraud", "pixel"];
 const shading = new View(async (view) => {
   const m = model($("model").value);
-  if (!m.renders) { status(`${m.name}: Mitsuba cannot render a MERL table`); return; }
+  if (!m.renders) { status(`${m.name}: this material has no Mitsuba plugin to render it`); return; }
   for (const s of shadingViews) {
     if (view.dirty) return;
     const body = { ...current(), n: Number($("tess").value), shading: s, width: 256, spp: 4 };
