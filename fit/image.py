@@ -21,6 +21,7 @@ render at 4 x ``spp`` with a fixed seed, is least wins. The step is recorded onc
 from __future__ import annotations
 
 import gc
+import re
 import time
 import warnings
 from dataclasses import dataclass, field, fields
@@ -116,6 +117,28 @@ def plugin_name(bsdf) -> str:
     return prefix
 
 
+def load_start(d: dict):
+    """The starting BSDF of a model (``start_dict`` with the user's start values over it); a
+    value the model refuses or does not have is one line, not Mitsuba's traceback."""
+    from shadelab.errors import unwrap_plugin_error
+    try:
+        return mi.load_dict(d)
+    except Exception as e:
+        known = unwrap_plugin_error(e)
+        if known is not None:
+            raise known from None
+        # Mitsuba's own parser: "[file:line] While loading ...: Found 1 unreferenced
+        # property ...:" then "- integer "shininess": 3"; or a wrong type.
+        lines = [line.strip() for line in str(e).splitlines()
+                 if line.strip() and not line.strip().startswith(("File ", "Traceback"))]
+        text = " ".join(lines[-2:] if len(lines) > 1 and lines[-1].startswith("- ") else lines[-1:])
+        text = re.sub(r"^\w+Error: ", "", re.sub(r"\[[^\]]*\.cpp:\d+\]\s*", "", text))
+        text = re.sub(r'(While loading dictionary node|At dictionary node) "root":\s*', "", text)
+        text = text.replace("unknown plugin of type", "plugin")
+        raise ShadelabError(f"the start values are not a {d['type']}'s: {text}; give only its parameters "
+                            "with their types (see the README's parameter tables)") from None
+
+
 class _Problem:
     """The views, the BSDF objects that take the fitted values, and the fitted parameters."""
 
@@ -133,7 +156,7 @@ class _Problem:
             self.plugin = plugin_name(self.bsdfs[0])
         else:
             # One new BSDF shared by every scene: the fit sees nothing of the old one.
-            new = mi.load_dict(self.start_dict(model, lobes, 0, start))
+            new = load_start(self.start_dict(model, lobes, 0, start))
             for s in scenes:
                 replace_bsdf(s, bsdf_id, new)
             self.bsdfs = [new]
@@ -166,7 +189,7 @@ class _Problem:
         model's restart ``restart``, or ``start`` (XML names -> values) over the model's
         defaults; Lafortune axes in the fit's gauge (:func:`lafortune_gauge`)."""
         if self.model is not None:
-            params = mi.traverse(mi.load_dict(self.start_dict(self.model, self.lobes, restart, start)))
+            params = mi.traverse(load_start(self.start_dict(self.model, self.lobes, restart, start)))
             values = lafortune_gauge({k: type(params[k])(params[k]) for k in params.keys()})
             return {p.key: values[p.key] for p in self.parameters}
         values = lafortune_gauge(dict(self.start))

@@ -296,6 +296,14 @@ def test_cli_bad_start(cli_files, tmp_path, capsys):
     phong = tmp_path / "phong.json"
     phong.write_text(json.dumps({"model": "phong", "params": {"exponent": 20.0}}))
     _fails(capsys, base + ["--start", str(phong), "--model", "disney"], "phong fit", "--model is disney")
+    # Values the model refuses or lacks: the plugin's or Mitsuba's reason, in one line.
+    for k, (params, words) in enumerate([({"exponent": float("nan")}, ("exponent = nan",)),
+                                         ({"exponent": "abc"}, ("exponent", "wrong type")),
+                                         ({"shininess": 3}, ("shininess", "not a phong's")),
+                                         ({"diffuse_reflectance": {"type": "nonsense"}}, ("nonsense",))]):
+        bad = tmp_path / f"bad{k}.json"
+        bad.write_text(json.dumps({"model": "phong", "params": params}))
+        _fails(capsys, base + ["--start", str(bad), "--iterations", "1", "--spp", "1"], *words)
     assert not (tmp_path / "o.json").exists()
 
 
