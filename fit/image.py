@@ -142,9 +142,14 @@ def load_start(d: dict):
 class _Problem:
     """The views, the BSDF objects that take the fitted values, and the fitted parameters."""
 
-    def __init__(self, scene, target, bsdf_id, model, names, lobes, mask, start=None):
+    def __init__(self, scene, target, bsdf_id, model, names, lobes, mask, start=None, spp=1):
         scene = load_scene(scene)
         self.views = make_views(scene, target)
+        from shadelab import memory
+        pixels = [int(np.prod(v.target.shape[:2])) for v in self.views]
+        memory.check_image_fit(pixels, spp)
+        # The final loss renders at FINAL_SPP_FACTOR x spp, within Dr.Jit's wavefront.
+        self.final_spp = max(1, min(FINAL_SPP_FACTOR * int(spp), memory.MAX_WAVEFRONT // max(pixels)))
         self.model, self.lobes = model, lobes
         scenes = []
         for view in self.views:
@@ -361,7 +366,7 @@ def _descend(problem, run, starts, rng) -> list[tuple]:
         run.descents += 1
         fitted = {key: dr.detach(v) for key, v in problem.values(opt).items()}
         problem.assign(fitted)
-        final = _final_loss(problem, run.loss, run.integrator, FINAL_SPP_FACTOR * run.spp, run.seed)
+        final = _final_loss(problem, run.loss, run.integrator, problem.final_spp, run.seed)
         ends.append((final, {key: type(v)(v) for key, v in fitted.items()}, history))
         k += 1
     return ends
@@ -376,7 +381,7 @@ def _nested_lafortune(scene, target, bsdf, lobes, mask, run, restarts, rng):
     """Phong, then Lafortune with 1, 2, ... lobes, each stage started from the last one's
     fit (see image_models); returns the last stage's problem and its best end, the history
     along the kept path and every stage's final losses."""
-    problem = _Problem(scene, target, bsdf, "phong", None, lobes, mask)
+    problem = _Problem(scene, target, bsdf, "phong", None, lobes, mask, spp=run.spp)
     best = _best(_descend(problem, run, [None] * int(restarts), rng))
     if best is None:
         return problem, None, [], []
@@ -395,7 +400,7 @@ def _nested_lafortune(scene, target, bsdf, lobes, mask, run, restarts, rng):
         # the stage's objects hold reference cycles (collected here, outside any recording).
         problem = None
         gc.collect()
-        problem = _Problem(scene, target, bsdf, "lafortune", None, n, mask, starts[1])
+        problem = _Problem(scene, target, bsdf, "lafortune", None, n, mask, starts[1], spp=run.spp)
         ends = _descend(problem, run, starts, rng)
         best = _best(ends)
         if best is None:
@@ -451,7 +456,7 @@ def fit_image(scene, target, bsdf, model=None, params=None, lobes=2, spp=16, ite
         descents = int(restarts) + 1 + (int(lobes) - 1) * (1 + len(new_lobe_shapes([1.0])))
         problem = None
     else:
-        problem = _Problem(scene, target, bsdf, model, names, lobes, mask, start)
+        problem = _Problem(scene, target, bsdf, model, names, lobes, mask, start, spp=spp)
         descents = int(restarts)
     bar = None
     if progress:

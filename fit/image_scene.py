@@ -116,18 +116,29 @@ def replace_bsdf(scene, bsdf_id: str, bsdf) -> None:
         shape.set_bsdf(bsdf)
 
 
+# Rays traced at once by object_mask: its rows are done in blocks of at most this many rays,
+# so that a photograph-sized target (4096 x 4096 x 16 rays) does not hold them all at once.
+MASK_RAYS = 1 << 22
+
+
 def object_mask(scene, sensor: int, bsdfs, spp: int = 16, seed: int = 0) -> np.ndarray:
     """H x W: the fraction of each pixel's area where a primary ray hits a surface with
     one of ``bsdfs`` (box filter, ``spp`` jittered rays per pixel)."""
     w, h = film_size(scene, sensor)
-    n = w * h * spp
-    pixel = dr.arange(mi.UInt32, n) // spp
-    jitter = np.random.default_rng([seed, 7]).random((2, n))
-    position = mi.Point2f((mi.Float(pixel % w) + mi.Float(jitter[0])) / w,
-                          (mi.Float(pixel // w) + mi.Float(jitter[1])) / h)
-    ray, _ = scene.sensors()[sensor].sample_ray(0.0, 0.5, position, mi.Point2f(0.5))
-    si = scene.ray_intersect(ray)
-    hit = mi.Bool(False)
-    for bsdf in bsdfs:
-        hit |= si.is_valid() & (si.bsdf() == mi.BSDFPtr(bsdf))
-    return np.array(mi.Float(hit)).reshape(h, w, spp).mean(axis=2).astype(np.float32)
+    rng = np.random.default_rng([seed, 7])
+    rows = max(1, MASK_RAYS // (w * spp))
+    mask = np.empty((h, w), dtype=np.float32)
+    for top in range(0, h, rows):
+        count = min(rows, h - top)
+        n = count * w * spp
+        pixel = dr.arange(mi.UInt32, n) // spp
+        jitter = rng.random((2, n), dtype=np.float32)
+        position = mi.Point2f((mi.Float(pixel % w) + mi.Float(jitter[0])) / w,
+                              (mi.Float(pixel // w + top) + mi.Float(jitter[1])) / h)
+        ray, _ = scene.sensors()[sensor].sample_ray(0.0, 0.5, position, mi.Point2f(0.5))
+        si = scene.ray_intersect(ray)
+        hit = mi.Bool(False)
+        for bsdf in bsdfs:
+            hit |= si.is_valid() & (si.bsdf() == mi.BSDFPtr(bsdf))
+        mask[top:top + count] = np.array(mi.Float(hit)).reshape(count, w, spp).mean(axis=2)
+    return mask

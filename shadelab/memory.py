@@ -125,3 +125,27 @@ def passes_that_fit(width: int, height: int, spp: int, pass_spp: int = 16,
                         f"(film, accumulation and output buffers) even at 1 sample per pixel per pass, "
                         f"more than the {format_bytes(free)} available; use a smaller --res (about "
                         f"{_fitting_resolution(width, height, PIXEL_BYTES, free)} fits)")
+
+
+# An image fit (shadelab.fit.fit_image), measured: the process grows by 77-128 bytes per
+# pixel of the largest view (1024^2 and 2048^2 at 2 to 32 spp per step, flat in spp: prb's
+# paths run as megakernels too) and keeps each view's target and mask (3 float32 each).
+FIT_PIXEL_BYTES = 160
+FIT_VIEW_PIXEL_BYTES = 2 * 3 * 4
+
+
+def check_image_fit(view_pixels: list[int], spp: int, what: str = "this fit", free: int | None = None) -> None:
+    """Refuse an image fit whose renders exceed Dr.Jit's 2^32-sample wavefront (prb renders
+    a step's samples in one pass) or whose buffers exceed the memory available: one line
+    with the estimate and the fix."""
+    largest = max(view_pixels)
+    if largest * int(spp) > MAX_WAVEFRONT:
+        raise ShadelabError(f"{what}: {largest} pixels x {spp} spp per step is more than the {MAX_WAVEFRONT} "
+                            f"samples Dr.Jit can trace in one render; use --spp {max(1, MAX_WAVEFRONT // largest)} "
+                            "or less, or a smaller image")
+    free = available() if free is None else free
+    need = BASE_BYTES + largest * FIT_PIXEL_BYTES + sum(view_pixels) * FIT_VIEW_PIXEL_BYTES
+    if need > free:
+        raise ShadelabError(f"{what}: {len(view_pixels)} view(s) of up to {largest} pixels need about "
+                            f"{format_bytes(need)} of memory, more than the {format_bytes(free)} available; "
+                            "crop or downsample the targets (and the sensors' films)")

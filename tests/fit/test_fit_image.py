@@ -307,6 +307,31 @@ def test_cli_bad_start(cli_files, tmp_path, capsys):
     assert not (tmp_path / "o.json").exists()
 
 
+def test_spp_beyond_the_wavefront_and_memory(cli_files, capsys):
+    """A step of 16x16 pixels x 2e7 spp is more samples than Dr.Jit traces at once; targets
+    whose buffers exceed the memory available are refused before any render."""
+    folder, scene, good = cli_files
+    _fails(capsys, ["fit-image", scene, "--target", str(good), "--bsdf", "mat", "--spp", "20000000",
+                    "-o", str(folder / "o.json")], "256 pixels x 20000000 spp", "--spp 16777215")
+    from shadelab import memory
+    with pytest.raises(ShadelabError, match="crop or downsample"):
+        memory.check_image_fit([4096 * 4096, 4096 * 4096], 8, free=1 << 30)
+    memory.check_image_fit([4096 * 4096], 8, free=8 << 30)       # about 2.8 GB: fits
+
+
+def test_object_mask_in_blocks_is_the_same_disc(monkeypatch):
+    """The mask's rays are traced in row blocks (a 4096^2 photograph at 16 rays per pixel
+    held 10 GB at once): blocks of a few rows give the same disc."""
+    import shadelab.fit.image_scene as image_scene
+    scene = sphere_scene({"type": "diffuse"}, res=48)
+    whole = object_mask(scene, 0, [scene.shapes()[0].bsdf()], spp=16)
+    monkeypatch.setattr(image_scene, "MASK_RAYS", 48 * 16 * 5)      # 5 rows per block
+    blocks = object_mask(scene, 0, [scene.shapes()[0].bsdf()], spp=16)
+    assert blocks.shape == whole.shape == (48, 48)
+    assert np.array_equal(blocks == 1, whole == 1) or np.mean(np.abs(blocks - whole)) < 0.01
+    assert abs(blocks.sum() / whole.sum() - 1) < 0.01
+
+
 def test_sensor_index_out_of_range():
     with pytest.raises(ShadelabError, match="sensor index 3"):
         fit_image(sphere_scene({"type": "diffuse"}, res=16), [(3, np.zeros((16, 16, 3)))], "material")
