@@ -11,7 +11,9 @@ one is a ShadelabError naming the file, the scene and what is wrong:
 
 - EXR: decoded in full with the OpenEXR library (a shadelab dependency), which reports a
   truncated or corrupt chunk as an ordinary exception. Its C library also prints the
-  problem on stderr, so the check runs with the process's stdout/stderr silenced.
+  problem on stderr, so the check runs with the process's stdout/stderr silenced. A NaN
+  or infinite pixel is refused too (in every variant: a spectral one upsamples a NaN
+  texel into a finite colour at load, where the plugins' validator cannot see it).
 - PNG: the signature, then every chunk's length up to IEND (a truncated file has none).
 - JPEG: the SOI marker at the start and the EOI marker at the end (libjpeg pads a
   truncated file with grey instead of failing).
@@ -158,6 +160,26 @@ def check_exr(path: str) -> None:
         raise CorruptAsset(f"unreadable EXR image: {reason}") from None
     if not parts:
         raise CorruptAsset("truncated or corrupt EXR image (OpenEXR reads no image part)")
+    _check_finite(parts)
+
+
+def _check_finite(parts) -> None:
+    """Refuse NaN or infinite pixels: as a texture or an environment map they poison every
+    path that meets them, and a spectral variant's RGB upsampling turns a NaN texel into a
+    finite colour at load, where no later check can see it."""
+    import numpy as np
+    for part in parts:
+        for name, channel in part.channels.items():
+            pixels = np.asarray(channel.pixels)
+            if pixels.dtype.kind != "f":
+                continue
+            bad = ~np.isfinite(pixels)
+            if bad.any():
+                # OpenEXR groups channels ("RGB": H x W x 3); a pixel is bad in any of them.
+                per_pixel = bad.any(axis=tuple(range(2, bad.ndim))) if bad.ndim > 2 else bad
+                y, x = (int(v[0]) for v in np.nonzero(per_pixel))
+                raise CorruptAsset(f"{int(per_pixel.sum())} pixel(s) with NaN or infinite values in "
+                                   f"channel '{name}' of the EXR image, the first at x={x}, y={y}")
 
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"

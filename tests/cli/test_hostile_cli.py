@@ -78,18 +78,23 @@ def _corrupt(path, how):
         path.write_bytes(np.random.default_rng(2).integers(0, 256, 300, dtype=np.uint8).tobytes())
     elif how == "no-vertices":
         path.write_text("# nothing but a comment\nf 1 2 3\n")
+    elif how in ("nan-texel", "inf-texel"):
+        import mitsuba as mi
+        img = np.array(mi.Bitmap(str(path)), dtype=np.float32)
+        img[5, 7, 1] = np.nan if how == "nan-texel" else np.inf
+        mi.Bitmap(img, mi.Bitmap.PixelFormat.RGB).write(str(path))
     else:
         raise AssertionError(how)
 
 
-def _asset_case(template, ext, how, kind=""):
+def _asset_case(template, ext, how, kind="", *args):
     def build(folder):
         asset = folder / f"broken{ext}"
         (_valid_mesh if ext in (".ply", ".obj", ".serialized") else _valid_image)(asset)
         _corrupt(asset, how)
         scene = folder / ("scene.py" if template is DICT_PY else "scene.xml")
         scene.write_text(template.format(asset=asset.name, kind=kind))
-        return ["render", str(scene), "--full"], asset.name
+        return ["render", str(scene), "--full", *args], asset.name
     return build
 
 
@@ -213,6 +218,13 @@ for _ext in (".exr", ".png", ".hdr", ".jpg"):
     for _how in ("truncated", "empty"):
         CASES.append((f"texture-{_ext[1:]}-{_how}", _asset_case(TEXTURE_XML, _ext, _how), None))
 CASES.append(("dict-scene-envmap-exr-truncated", _asset_case(DICT_PY, ".exr", "truncated"), None))
+# non-finite EXR pixels, in every variant (a spectral one upsamples a NaN texel into a finite
+# colour at load, where the plugins' validator cannot see it)
+for _how in ("nan-texel", "inf-texel"):
+    CASES.append((f"envmap-exr-{_how}", _asset_case(ENVMAP_XML, ".exr", _how), "x=7, y=5"))
+    CASES.append((f"texture-exr-{_how}", _asset_case(TEXTURE_XML, ".exr", _how), "x=7, y=5"))
+    CASES.append((f"texture-exr-{_how}-spectral", _asset_case(TEXTURE_XML, ".exr", _how, "", "--variant",
+                                                              "llvm_ad_spectral"), "NaN or infinite"))
 for _how in ("truncated", "cut-end", "empty", "garbage"):
     CASES.append((f"mesh-ply-{_how}", _asset_case(MESH_XML, ".ply", _how, "ply"), None))
 for _how in ("garbage", "empty", "no-vertices"):
