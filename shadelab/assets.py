@@ -82,6 +82,14 @@ def dict_filenames(d, kind: str = "scene") -> list[tuple[str, str]]:
     return found
 
 
+def scene_files(path: str, defines: dict | None = None) -> list[str]:
+    """The existing files an XML scene names (textures, meshes, maps), as found beside it."""
+    with open(path, encoding="utf-8", errors="replace") as f:
+        names = xml_filenames(f.read(), dict(defines or {}))
+    folder = os.path.dirname(os.path.abspath(path))
+    return sorted({found for _, name in names if (found := _locate(name, folder)) is not None})
+
+
 def _locate(filename: str, folder: str) -> str | None:
     """Where Mitsuba will find ``filename``: the scene's folder first, then as given."""
     for candidate in (os.path.join(folder, filename), filename):

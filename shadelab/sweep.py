@@ -12,6 +12,7 @@ as a labelled grid: the first swept parameter across, the second down, any other
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import io
 import itertools
@@ -46,14 +47,25 @@ def combinations(sweeps: dict[str, list[str]]) -> list[dict[str, str]]:
     return [{n: v for n, v in zip(names, values)} for values in itertools.product(*(sweeps[n] for n in names))]
 
 
-def scene_hash(spec: str) -> str:
-    """The content of a scene file (its identity in a sweep), or the name of a shipped one."""
-    from . import scenes
+def scene_hash(spec: str, defines: dict | None = None) -> str:
+    """The identity of a scene in a sweep: its file's content and, for XML, the content of
+    every file it names under these defines (a texture or mesh edited since is another
+    scene); the name of a shipped scene that is no file. (A Python scene's own file only.)"""
+    from . import assets, scenes
     path = scenes.resolve(spec)
-    if os.path.isfile(path):
-        from shadelab.fit.sources import content_hash
-        return content_hash(path)
-    return hashlib.sha256(spec.encode()).hexdigest()[:16]
+    if not os.path.isfile(path):
+        return hashlib.sha256(spec.encode()).hexdigest()[:16]
+    files = [path] + (assets.scene_files(path, defines) if path.lower().endswith(".xml") else [])
+    text = "\n".join(f"{os.path.basename(f)} {_file_hash(f, os.stat(f).st_size, os.stat(f).st_mtime_ns)}"
+                     for f in files)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+@functools.lru_cache(maxsize=256)
+def _file_hash(path: str, size: int, mtime_ns: int) -> str:
+    """content_hash, once per file version (a sweep hashes a scene's assets per combination)."""
+    from shadelab.fit.sources import content_hash
+    return content_hash(path)
 
 
 def combo_key(content: str, combo: dict, options: dict) -> str:
@@ -75,7 +87,7 @@ def render_combo(spec: str, content: str, defines: dict, options: dict, threads:
         dr.set_thread_count(int(threads))
     start = time.perf_counter()
     try:
-        if scene_hash(spec) != content:
+        if scene_hash(spec, defines) != content:
             raise ShadelabError(f"{spec}: changed since the sweep began, or not visible on this worker")
         planned = planner.plan_scene(spec, defines, options.get("variant"))
         scene = planned.source.load(planned.plan.change) if planned.plan.change else planned.scene
@@ -102,9 +114,10 @@ def run_sweep(spec: str, sweeps: dict, base_defines: dict, options: dict, outdir
         raise ShadelabError(f"-o {outdir}: folder {parent} does not exist; create it first")
     for folder in ("images", "combos"):
         os.makedirs(os.path.join(outdir, folder), exist_ok=True)
-    content = scene_hash(spec)
     combos = combinations(sweeps)
-    keys = [combo_key(content, {**base_defines, **c}, options) for c in combos]
+    contents = [scene_hash(spec, {**base_defines, **c}) for c in combos]
+    keys = [combo_key(h, {**base_defines, **c}, options) for h, c in zip(contents, combos)]
+    content_of = dict(zip(keys, contents))
     records = {}
     for key in keys:
         try:
@@ -117,7 +130,7 @@ def run_sweep(spec: str, sweeps: dict, base_defines: dict, options: dict, outdir
     if todo:
         client, threads, close = batch.dask_client(workers, scheduler)
         try:
-            futures = {client.submit(render_combo, spec, content, {**base_defines, **c}, options, threads,
+            futures = {client.submit(render_combo, spec, content_of[k], {**base_defines, **c}, options, threads,
                                      key=f"render-{k}", retries=batch.RETRIES, pure=False): (k, c) for k, c in todo}
             bar = None
             if progress:

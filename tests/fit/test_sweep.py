@@ -58,3 +58,23 @@ def test_sweep_renders_every_combination_and_resumes(tmp_path, capsys):
     # A bad sweep is one line, exit status 2.
     assert cli.main(["render", str(scene), "--sweep", "roughness", "-o", str(out)]) == 2
     assert len(capsys.readouterr().err.strip().splitlines()) == 1
+
+
+def test_scene_identity_covers_the_files_it_names(tmp_path):
+    """A texture edited since a sweep, or another texture chosen by a swept $parameter, is
+    another scene: its images are rendered again, not reused."""
+    import mitsuba as mi
+    import numpy as np
+    for name, value in (("a.exr", 0.2), ("b.exr", 0.6)):
+        mi.Bitmap(np.full((4, 4, 3), value, dtype=np.float32)).write(str(tmp_path / name))
+    scene = tmp_path / "textured.xml"
+    scene.write_text(SCENE.replace('<rgb name="base_color" value="0.8, 0.3, 0.1"/>',
+                                   '<texture type="bitmap" name="base_color"><string name="filename" '
+                                   'value="$tex"/></texture>').replace(
+        '<default name="metallic" value="0"/>', '<default name="metallic" value="0"/>\n    '
+                                                '<default name="tex" value="a.exr"/>'))
+    first = sweep.scene_hash(str(scene), {"tex": "a.exr"})
+    assert first == sweep.scene_hash(str(scene), {"tex": "a.exr"})
+    assert first != sweep.scene_hash(str(scene), {"tex": "b.exr"})
+    mi.Bitmap(np.full((4, 4, 3), 0.3, dtype=np.float32)).write(str(tmp_path / "a.exr"))
+    assert sweep.scene_hash(str(scene), {"tex": "a.exr"}) != first
