@@ -78,11 +78,18 @@ def find_sources(paths) -> list[str]:
 def content_hash(path: str) -> str:
     """SHA-256 of a file's bytes (hex, first 16 digits): the identity of a source in a batch.
 
-    An XML source may load further files (textures, a measured table): their bytes are not
-    included, a rerun after changing only them reuses the earlier result.
+    An XML source's hash covers the files it names too (textures, a measured table), so
+    that a rerun after changing only them fits again.
     """
     digest = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            digest.update(block)
+    files = [path]
+    if path.lower().endswith(".xml"):
+        from shadelab.assets import scene_files
+        files += scene_files(path)
+    for k, name in enumerate(files):
+        if k:               # a named file: its name too (the source's own name is no part of it)
+            digest.update(b"\0" + os.path.basename(name).encode() + b"\0")
+        with open(name, "rb") as f:
+            for block in iter(lambda: f.read(1 << 20), b""):
+                digest.update(block)
     return digest.hexdigest()[:16]

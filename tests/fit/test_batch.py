@@ -191,3 +191,20 @@ def test_batch_output_must_be_a_folder(tmp_path, capsys):
         assert cli.main(["fit", *sources, "--models", "phong", *out, *QUICK]) == 2
         err = capsys.readouterr().err
         assert "folder" in err and len(err.strip().splitlines()) == 1
+
+
+def test_an_xml_sources_identity_covers_its_files(tmp_path):
+    """An XML <bsdf> source with a bitmap: editing the bitmap is another source (refitted),
+    renaming the XML is not."""
+    import mitsuba as mi
+    import numpy as np
+    from shadelab.fit.sources import content_hash
+    mi.Bitmap(np.full((4, 4, 3), 0.2, dtype=np.float32)).write(str(tmp_path / "tex.exr"))
+    xml = ('<bsdf type="diffuse" version="3.0.0"><texture type="bitmap" name="reflectance">'
+           '<string name="filename" value="tex.exr"/></texture></bsdf>')
+    (tmp_path / "a.xml").write_text(xml)
+    (tmp_path / "b.xml").write_text(xml)
+    first = content_hash(str(tmp_path / "a.xml"))
+    assert first == content_hash(str(tmp_path / "b.xml"))
+    mi.Bitmap(np.full((4, 4, 3), 0.4, dtype=np.float32)).write(str(tmp_path / "tex.exr"))
+    assert content_hash(str(tmp_path / "a.xml")) != first
