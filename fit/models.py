@@ -280,8 +280,11 @@ class Lafortune(Model):
             # Exactly the Phong fit: same k_d, the mirror axis, k_s with (p + 2) / (2 pi) folded in.
             p = parent.values(theta)
             ks = np.asarray(p["specular_reflectance"]) * lobes.phong_norm(p["exponent"])
+            # The raw log exponent, not log of the float32 exponent: a Phong fit of a broad
+            # retro-reflector drove it to e^-100, which is 0 in float32 (log: domain error).
+            log_exponent = theta[parent.names.index("log_exponent")]
             return [[np.array(list(theta[:3]) + self._lobe_block(np.log(np.maximum(ks, 1e-30)), PHONG_C,
-                                                                  math.log(p["exponent"])))]]
+                                                                  log_exponent))]]
         exponents = [lobe["exponent"] for lobe in parent.values(theta)["lobes"]]
         # The new lobe is sized by what the n-1 lobes leave unexplained (per channel), and
         # tried in several shapes: those of the data's usual features.

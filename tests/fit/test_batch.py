@@ -15,7 +15,7 @@ import time
 import numpy as np
 import pytest
 
-from shadelab import batch, cli
+from shadelab import imageio, batch, cli
 from shadelab.errors import ShadelabError
 from shadelab.fit import sample_bsdf
 
@@ -117,8 +117,9 @@ def test_interrupted_local_batch_resumes_with_identical_results(tmp_path):
         time.sleep(0.2)
     os.killpg(job.pid, signal.SIGKILL)                  # the client and its LocalCluster, at once
     job.wait()
+    # A pair being committed at the kill leaves its hidden temporary behind: not a pair.
     finished = {name: (out / "pairs" / name).read_text() for name in os.listdir(out / "pairs")
-                if name.endswith(".json")}
+                if name.endswith(".json") and not name.startswith(imageio.TEMP_PREFIX)}
     assert 2 <= len(finished) < 6, "the batch was to be interrupted mid-run"
     rerun = subprocess.run(_batch_command(sources, out, models, "--workers", "2"), cwd=ROOT,
                            capture_output=True, text=True, timeout=300)
