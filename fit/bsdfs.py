@@ -19,7 +19,7 @@ import mitsuba as mi
 import numpy as np
 
 from shadelab import scenes
-from shadelab.errors import ShadelabError
+from shadelab.errors import ShadelabError, unwrap_plugin_error
 
 from .samples import SAMPLINGS, BRDFSamples, hemisphere_directions, unit_points
 
@@ -61,6 +61,9 @@ def bsdf_from_file(path: str):
         return scenes.load_xml_text(ET.tostring(element, encoding="unicode"),
                                     os.path.dirname(os.path.abspath(path)), **defaults)
     except Exception as e:
+        plugin = unwrap_plugin_error(e)     # a plugin's own refusal: its line, not the traceback's
+        if plugin is not None:
+            raise ShadelabError(f"{path}: {plugin}") from None
         raise ShadelabError(f"{path}: the <bsdf> does not load ({str(e).splitlines()[-1]})") from None
 
 

@@ -72,7 +72,7 @@ def unwrap_plugin_error(error: BaseException) -> ShadelabError | None:
         message = " ".join(text[found[-1].end():].split())
         for pattern in _LOCATION:
             where = list(pattern.finditer(text[:found[-1].start()]))
-            if where:
+            if where and where[-1].group("file") != "string":   # "string": mi.load_string's text
                 path, line = where[-1].group("file"), int(where[-1].group("line"))
                 named = _PARAMETER.match(message)
                 if named and os.path.isfile(path):

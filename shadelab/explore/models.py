@@ -361,17 +361,18 @@ def _traverse_key(params, name):
 def load(d: dict):
     """mi.load_dict with the plugin's own one-line error as a ShadelabError."""
     import mitsuba as mi
+    from shadelab.errors import unwrap_plugin_error
     from shadelab.scenes import mitsuba_message
     try:
         return mi.load_dict(d)
     except ShadelabError:
         raise
     except Exception as e:
-        cause = e
-        while cause.__cause__ is not None:
-            cause = cause.__cause__
-        if isinstance(cause, ShadelabError):
-            raise ShadelabError(str(cause)) from None
+        # A plugin's constructor error comes back as Mitsuba's text around the whole Python
+        # traceback (no __cause__ to follow): its last line is the plugin's own message.
+        error = unwrap_plugin_error(e)
+        if error is not None:
+            raise ShadelabError(str(error)) from None
         raise ShadelabError(f"{d.get('type')}: {mitsuba_message(e)}") from None
 
 

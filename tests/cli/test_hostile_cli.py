@@ -250,6 +250,11 @@ CASES += [
      "paint.binary"),
     ("fit-npz-garbage", _fit_source("paint.npz", b"PK\x03\x04 not a zip"), "paint.npz"),
     ("fit-csv-text", _fit_source("paint.csv", b"theta_i,phi_i\nfoo,bar\n"), "paint.csv"),
+    # an XML <bsdf> its plugin refuses: the plugin's own line after the file, not its traceback
+    ("fit-xml-plugin-refuses", _fit_source("paint.xml", b'<bsdf type="phong"><float name="exponent" value="-3"/></bsdf>'),
+     "paint.xml: phong: exponent = -3"),
+    ("fit-xml-merl-missing", _fit_source("paint.xml", b'<bsdf type="merl"><string name="filename" value="no.binary"/></bsdf>'),
+     "paint.xml: merl: filename = no.binary: no such file"),
     # plan shares the scene options
     ("plan-variant-cuda", _plan("--variant", "cuda_ad_rgb"), "cuda_ad_rgb"),
     ("plan-threads-zero", _plan("--threads", "0"), "--threads"),
@@ -277,6 +282,7 @@ def test_hostile_input_is_one_line_exit_2_and_writes_nothing(build, named, tmp_p
     assert len(lines) == 1, captured.err
     assert "Traceback" not in captured.err + captured.out
     assert (named or asset) in lines[0]
+    assert not lines[0].endswith("))")         # a wrapper's parenthesis left around the plugin's line
     assert sorted(p.name for p in out.rglob("*")) == []
 
 

@@ -288,6 +288,8 @@ def test_upload_over_fifty_megabytes_is_refused(client):
     ("material.bsdf", b"not an RGL file"),
     ("material.xml", b"<scene version='3.0.0'><shape type='sphere'/></scene>"),
     ("material.xml", b"<bsdf type='no_such_plugin'/>"),
+    ("material.xml", b"<bsdf type='phong'><float name='exponent' value='-3'/></bsdf>"),
+    ("material.xml", b"<bsdf type='merl'><string name='filename' value='no.binary'/></bsdf>"),
     ("fit.json", b"{\"model\": \"phong\"}"),
     ("fit.json", b"[1, 2"),
     ("script.py", b"import os; os.system('true')"),
@@ -298,6 +300,9 @@ def test_bad_uploads_get_one_line_errors(client, filename, content):
     assert r.status_code == 400, r.text
     assert "\n" not in r.json()["error"]
     assert "/tmp/" not in r.json()["error"]        # names the user's file, not the server's copy
+    assert "Traceback" not in r.json()["error"] and 'File "' not in r.json()["error"]
+    assert os.path.basename(filename) in r.json()["error"]
+    assert "ShadelabError" not in r.json()["error"]
 
 
 # --- sources -----------------------------------------------------------------------------
