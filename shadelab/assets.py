@@ -90,6 +90,13 @@ def scene_files(path: str, defines: dict | None = None) -> list[str]:
     return sorted({found for _, name in names if (found := _locate(name, folder)) is not None})
 
 
+def dict_scene_files(scene_dict: dict, path: str) -> list[str]:
+    """The existing files a Python scene's dict names, as found beside its file ``path``."""
+    folder = os.path.dirname(os.path.abspath(path))
+    return sorted({found for _, name in dict_filenames(scene_dict)
+                   if (found := _locate(name, folder)) is not None})
+
+
 def _locate(filename: str, folder: str) -> str | None:
     """Where Mitsuba will find ``filename``: the scene's folder first, then as given."""
     for candidate in (os.path.join(folder, filename), filename):

@@ -424,4 +424,4 @@ def run_command(args) -> int:
     failed = [r for r in rows if r["status"] != "ok"]
     print(f"wrote {os.path.join(args.output, 'results.csv')} and README.md: {len(rows) - len(failed)} pairs fitted"
           + (f", {len(failed)} failed (status in results.csv)" if failed else ""))
-    return 0
+    return 1 if failed else 0       # the rest are kept; a script sees that not all fitted

@@ -134,12 +134,7 @@ def _load_xml(path: str, defines: dict[str, str]):
     with open(path, encoding="utf-8", errors="replace") as f:
         text = f.read()
     _check_xml_syntax(path, text)
-    declared = xml_parameters(text)
-    unknown = sorted(set(defines) - declared)
-    if unknown:
-        hint = ", ".join(sorted(declared)) if declared else "none"
-        raise ShadelabError(f"{path} declares no parameter named {', '.join(unknown)} "
-                            f"(its parameters: {hint}); check the -D name")
+    check_parameter_names(path, defines, sorted(xml_parameters(text)))
     try:
         return mi.load_file(path, **{k: str(v) for k, v in defines.items()})
     except Exception as e:  # Mitsuba raises RuntimeError with its parser's message
@@ -188,6 +183,32 @@ def load_python_module(path: str):
     return module
 
 
+def check_parameter_names(path: str, names, declared: list[str], accepts_any: bool = False,
+                          option: str = "-D") -> None:
+    """One line naming every parameter in ``names`` the scene does not declare."""
+    unknown = sorted(set(names) - set(declared))
+    if unknown and not accepts_any:
+        raise ShadelabError(f"{path} declares no parameter named {', '.join(unknown)} "
+                            f"(its parameters: {', '.join(declared) or 'none'}); check the {option} name")
+
+
+def _signature_parameters(scene_function) -> tuple[list[str], bool]:
+    sig = inspect.signature(scene_function)
+    return list(sig.parameters), any(p.kind == p.VAR_KEYWORD for p in sig.parameters.values())
+
+
+def declared_parameters(path: str) -> tuple[list[str], bool]:
+    """(the parameters a scene file declares, whether it accepts any name): an XML scene's
+    <default>s and $references, a Python scene's scene() arguments (its module is run)."""
+    if path.lower().endswith(".py"):
+        module = load_python_module(path)
+        if not hasattr(module, "scene"):
+            return [], True         # scene_dict names that problem when the scene loads
+        return _signature_parameters(module.scene)
+    with open(path, encoding="utf-8", errors="replace") as f:
+        return sorted(xml_parameters(f.read())), False
+
+
 def scene_dict(path: str, defines: dict[str, str] | None = None) -> dict:
     """The Mitsuba dict returned by a Python scene file's ``scene(**defines)``."""
     defines = defines or {}
@@ -195,13 +216,7 @@ def scene_dict(path: str, defines: dict[str, str] | None = None) -> dict:
     if not hasattr(module, "scene"):
         raise ShadelabError(f"{path} defines no scene() function; a Python scene must "
                             "define `def scene(**params) -> dict`")
-    sig = inspect.signature(module.scene)
-    accepts_any = any(p.kind == p.VAR_KEYWORD for p in sig.parameters.values())
-    unknown = sorted(set(defines) - set(sig.parameters))
-    if unknown and not accepts_any:
-        hint = ", ".join(sig.parameters) or "none"
-        raise ShadelabError(f"{path} declares no parameter named {', '.join(unknown)} "
-                            f"(its parameters: {hint}); check the -D name")
+    check_parameter_names(path, defines, *_signature_parameters(module.scene))
     try:
         return module.scene(**{k: _coerce(v) for k, v in defines.items()})
     except ShadelabError:

@@ -48,14 +48,23 @@ def combinations(sweeps: dict[str, list[str]]) -> list[dict[str, str]]:
 
 
 def scene_hash(spec: str, defines: dict | None = None) -> str:
-    """The identity of a scene in a sweep: its file's content and, for XML, the content of
-    every file it names under these defines (a texture or mesh edited since is another
-    scene); the name of a shipped scene that is no file. (A Python scene's own file only.)"""
+    """The identity of a scene in a sweep: its file's content and the content of every file
+    it names under these defines (a texture or mesh edited since is another scene): an XML
+    scene's <string name="filename">s, a Python scene's "filename" entries of the dict its
+    scene() returns (so the variant must be set; modules it imports are not covered); the
+    name of a shipped scene that is no file."""
     from . import assets, scenes
     path = scenes.resolve(spec)
     if not os.path.isfile(path):
         return hashlib.sha256(spec.encode()).hexdigest()[:16]
-    files = [path] + (assets.scene_files(path, defines) if path.lower().endswith(".xml") else [])
+    files = [path]
+    if path.lower().endswith(".xml"):
+        files += assets.scene_files(path, defines)
+    elif path.lower().endswith(".py"):
+        try:
+            files += assets.dict_scene_files(scenes.scene_dict(path, defines), path)
+        except ShadelabError:       # this combination's render reports it, as its record
+            pass
     text = "\n".join(f"{os.path.basename(f)} {_file_hash(f, os.stat(f).st_size, os.stat(f).st_mtime_ns)}"
                      for f in files)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
@@ -112,6 +121,14 @@ def run_sweep(spec: str, sweeps: dict, base_defines: dict, options: dict, outdir
     parent = os.path.dirname(os.path.abspath(outdir))
     if not os.path.isdir(parent):
         raise ShadelabError(f"-o {outdir}: folder {parent} does not exist; create it first")
+    from . import scenes, set_variant
+    path = scenes.resolve(spec)
+    if path.lower().endswith(".py"):    # its module runs, and its scene() to name its files
+        set_variant(options.get("variant") or None)
+    if os.path.isfile(path):            # a swept name the scene lacks is one line, not N failed renders
+        declared, accepts_any = scenes.declared_parameters(path)
+        scenes.check_parameter_names(path, base_defines, declared, accepts_any)
+        scenes.check_parameter_names(path, sweeps, declared, accepts_any, option="--sweep")
     for folder in ("images", "combos"):
         os.makedirs(os.path.join(outdir, folder), exist_ok=True)
     combos = combinations(sweeps)
@@ -203,4 +220,4 @@ def run_command(args, defines: dict, resolution) -> int:
     failed = [r for r in rows if r["status"] != "ok"]
     print(f"wrote {os.path.join(args.output, 'sheet.png')}: {len(rows) - len(failed)} images"
           + (f", {len(failed)} failed: {failed[0]['status']}" if failed else ""))
-    return 0
+    return 1 if failed else 0       # the rest are kept; a script sees that not all rendered

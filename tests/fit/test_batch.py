@@ -87,7 +87,7 @@ def test_local_batch_writes_table_fits_and_errors(tmp_path, capsys):
     bad.write_text("theta_i,phi_i,theta_o,phi_o,r,g,b\n0.1,0,0.2,1,oops,0.1,0.1\n")
     out = tmp_path / "out"
     assert cli.main(["fit", *sources, str(bad), "--models", "phong,lafortune:1", "-o", str(out),
-                     "--workers", "2", *QUICK]) == 0
+                     "--workers", "2", *QUICK]) == 1      # every good pair kept, the failure told
     rows = _rows(out)
     assert len(rows) == 6
     for k in range(2):
