@@ -181,6 +181,12 @@ class _Problem:
                                         f"BSDF '{bsdf_id}'; check the camera or the BSDF id")
             elif mask is not None:
                 view.mask = np.asarray(mask, dtype=np.float32).reshape(view.target.shape[:2])
+            if view.measured is not None:       # clipped pixels of a photograph are no data
+                seen = view.mask > 0
+                view.mask = view.mask * view.measured
+                if seen.any() and not view.mask.any():
+                    raise ShadelabError(f"{view.name}: every pixel of the object is clipped (a channel at "
+                                        "the top code value); give a shorter exposure or an HDR (EXR) target")
         self.targets = [mi.TensorXf(v.target) for v in self.views]
         self.masks = [mi.TensorXf(np.repeat(v.mask[:, :, None], 3, axis=2)) for v in self.views]
 

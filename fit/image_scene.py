@@ -24,6 +24,7 @@ class View:
     target: np.ndarray          # H x W x 3, linear
     mask: np.ndarray            # H x W, 1 where the pixel counts in the loss
     name: str
+    measured: np.ndarray | None = None  # H x W, 0 where the target's pixel is clipped (not a measurement)
 
 
 def load_scene(scene):
@@ -34,20 +35,40 @@ def load_scene(scene):
     return scenes.load_scene(str(scene))
 
 
-def load_target(target, name="target") -> tuple[np.ndarray, str]:
-    """An H x W x 3 float32 array from an array or an EXR path; checked finite."""
+# Files whose pixels are linear radiance as stored; any other format Mitsuba reads (PNG, JPEG,
+# ...) holds integer code values, decoded through its transfer curve (sRGB for 8-bit files).
+LINEAR_FORMATS = (".exr", ".hdr", ".rgbe", ".pfm")
+
+
+def load_target(target, name="target") -> tuple[np.ndarray, str, np.ndarray]:
+    """(H x W x 3 float32 linear image, its name, H x W measured mask) from an array or an
+    image file; checked finite.
+
+    A float image (an EXR, a float array) is taken as linear radiance. An integer image (an
+    8- or 16-bit PNG, a JPEG, a uint8 array) is a photograph's code values: Mitsuba decodes
+    them to linear [0, 1] with the file's transfer curve (sRGB for 8-bit), and a pixel with
+    a channel at the top code value (255) is clipped, its radiance unknown: its measured
+    mask is 0, so the loss leaves it out (a clipped highlight would pull the fit down).
+    """
     if isinstance(target, (str, os.PathLike)):
         path = os.fspath(target)
         if not os.path.isfile(path):
             raise ShadelabError(f"target {path}: no such file")
-        from shadelab.imageio import read_exr
         try:
-            image = read_exr(path)
+            bitmap = mi.Bitmap(path)
         except Exception as e:
-            raise ShadelabError(f"target {path}: not a readable EXR ({str(e).splitlines()[0]})") from None
+            kind = "EXR" if path.lower().endswith(".exr") else "image (EXR, HDR, PFM, PNG or JPEG)"
+            raise ShadelabError(f"target {path}: not a readable {kind} ({str(e).splitlines()[0]})") from None
         name = path
     else:
-        image = np.asarray(target, dtype=np.float32)
+        array = np.asarray(target)
+        bitmap = mi.Bitmap(np.ascontiguousarray(array)) if array.dtype.kind in "ui" and array.ndim in (2, 3) \
+            else None
+        image = array.astype(np.float32) if bitmap is None else None
+    if bitmap is not None:
+        image, measured = decode_bitmap(bitmap)
+    else:
+        measured = None
     if image.ndim == 2:
         image = image[:, :, None]
     if image.ndim != 3 or image.shape[2] not in (1, 3, 4):
@@ -57,7 +78,23 @@ def load_target(target, name="target") -> tuple[np.ndarray, str]:
     if bad.any():
         raise ShadelabError(f"{name} holds {int(bad.any(axis=2).sum())} non-finite pixels (NaN or "
                             "infinity); fix or crop them before fitting")
-    return np.ascontiguousarray(image, dtype=np.float32), name
+    if measured is None:
+        measured = np.ones(image.shape[:2], dtype=np.float32)
+    return np.ascontiguousarray(image, dtype=np.float32), name, measured
+
+
+def decode_bitmap(bitmap) -> tuple[np.ndarray, np.ndarray | None]:
+    """(linear float32 pixels, measured mask or None) of a Mitsuba bitmap: an integer one
+    decoded through its transfer curve, its pixels at the top code value marked clipped."""
+    if bitmap.component_format() in (mi.Struct.Type.Float16, mi.Struct.Type.Float32, mi.Struct.Type.Float64):
+        return np.array(bitmap, dtype=np.float32), None
+    raw = np.array(bitmap)
+    raw = raw.reshape(raw.shape[0], raw.shape[1], -1)
+    colour = raw[:, :, :1] if bitmap.pixel_format() in (mi.Bitmap.PixelFormat.Y, mi.Bitmap.PixelFormat.YA) \
+        else raw[:, :, :3]
+    clipped = (colour >= np.iinfo(raw.dtype).max).any(axis=2)
+    linear = bitmap.convert(mi.Bitmap.PixelFormat.RGB, mi.Struct.Type.Float32, srgb_gamma=False)
+    return np.array(linear, dtype=np.float32), (~clipped).astype(np.float32)
 
 
 def film_size(scene, sensor: int) -> tuple[int, int]:
@@ -89,8 +126,8 @@ def make_views(scene, target) -> list[View]:
         where, image = pair
         view_scene, sensor = (scene, int(where)) if isinstance(where, (int, np.integer)) \
             else (load_scene(where), 0)
-        image, name = load_target(image, f"target {k}")
-        view = View(view_scene, sensor, image, np.ones(image.shape[:2], dtype=np.float32), name)
+        image, name, measured = load_target(image, f"target {k}")
+        view = View(view_scene, sensor, image, measured.copy(), name, measured)
         check_size(view)
         views.append(view)
     return views

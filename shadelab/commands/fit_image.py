@@ -4,7 +4,8 @@ XML and a plot.
     shadelab fit-image sphere.xml --target photo.exr --bsdf mat --model disney -o fit.json
 
 The k-th ``--target IMG.exr`` is seen by the scene's sensor k; ``--target OTHER.xml=IMG.exr``
-is seen by sensor 0 of another scene (the same object under other lights). Fitted bitmap
+is seen by sensor 0 of another scene (the same object under other lights); an 8-bit PNG or
+JPEG photograph is decoded to linear and its clipped pixels are left out. Fitted bitmap
 textures are written next to the JSON, as the params name them. All the outputs are committed
 as a unit (shadelab/imageio.py): a failure while writing them, SIGINT or SIGTERM leaves all
 of them or none, and no temporary file.
@@ -28,7 +29,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("scene", help="Mitsuba XML file, Python file with scene(), or a shipped scene name")
     parser.add_argument("--target", action="append", required=True, metavar="[SCENE=]IMG.exr",
                         help="a target image; the k-th is seen by sensor k, SCENE=IMG by sensor 0 "
-                             "of another scene file (repeat for several views or lightings)")
+                             "of another scene file (repeat for several views or lightings); "
+                             "EXR/HDR/PFM are linear, PNG/JPEG are decoded from sRGB and their "
+                             "clipped (255) pixels left out")
     parser.add_argument("--bsdf", required=True, metavar="ID", help="the id of the BSDF to fit")
     parser.add_argument("--model", choices=MODELS,
                         help="replace the BSDF by this model (default: fit the scene's BSDF itself)")

@@ -92,6 +92,63 @@ def test_cli_recovers_disney_and_writes_json_xml_plot(tmp_path, capsys):
     assert "mat: disney l2 loss" in capsys.readouterr().out
 
 
+@pytest.mark.slow
+def test_photograph_png_is_decoded_and_its_clipped_highlight_left_out(tmp_path, capsys):
+    """An 8-bit sRGB photograph: decoded to linear by the file's transfer curve, and the
+    pixels at 255 (here the point light's highlight, about 150 of them) are left out of the
+    loss. Fitted with them in (the same clipped values as linear floats), roughness and base
+    colour come out wrong; left out, the material is recovered as from the EXR."""
+    truth = _target(DISNEY, spp=64)
+    assert (truth.max(axis=2) >= 1).sum() > 50              # the highlight clips in 8 bits
+    photo = tmp_path / "photo.png"
+    mi.Bitmap(truth).convert(mi.Bitmap.PixelFormat.RGB, mi.Struct.Type.UInt8, srgb_gamma=True).write(str(photo))
+    scene = _scene_xml(str(tmp_path), '<bsdf type="diffuse" id="mat"/>')
+    out = tmp_path / "fit.json"
+    assert cli.main(["fit-image", scene, "--target", str(photo), "--bsdf", "mat", "--model", "disney",
+                     "--params", ",".join(RECOVERED), "--iterations", "120", "--spp", "8",
+                     "-o", str(out), "--quiet"]) == 0
+    _assert_recovered(json.loads(out.read_text())["params"])
+
+    decoded = np.array(mi.Bitmap(str(photo)).convert(mi.Bitmap.PixelFormat.RGB, mi.Struct.Type.Float32,
+                                                      srgb_gamma=False))
+    kept_in = fit_image(sphere_scene({"type": "diffuse"}), decoded, "material", model="disney",
+                        params=RECOVERED, spp=8, iterations=120)
+    with pytest.raises(AssertionError):
+        _assert_recovered(kept_in.params)
+
+
+def test_integer_targets_are_code_values_and_clipped_pixels_no_data():
+    from shadelab.fit.image_scene import load_target
+    codes = np.full((4, 4, 3), 128, dtype=np.uint8)
+    codes[0, 0] = (255, 10, 10)                           # one channel clipped: the pixel is out
+    image, _, measured = load_target(codes)
+    srgb = ((128 / 255 + 0.055) / 1.055) ** 2.4
+    assert np.allclose(image[1, 1], srgb, atol=1e-4)
+    assert measured[0, 0] == 0 and measured.sum() == 15
+    image, _, measured = load_target(codes.astype(np.float32) / 255)     # floats: linear, all measured
+    assert np.allclose(image[1, 1], 128 / 255) and measured.all()
+    gray = np.full((4, 4), 65535, dtype=np.uint16)
+    gray[1:] = 1000
+    image, _, measured = load_target(gray)
+    assert image.shape == (4, 4, 3) and measured[0].sum() == 0 and measured[1:].all()
+
+
+def test_a_target_clipped_everywhere_on_the_object_is_one_line(cli_files, capsys):
+    folder, scene, _ = cli_files
+    white = folder / "white.png"
+    mi.Bitmap(np.full((16, 16, 3), 255, dtype=np.uint8)).write(str(white))
+    _fails(capsys, ["fit-image", scene, "--target", str(white), "--bsdf", "mat", "-o", str(folder / "o.json")],
+           "white.png", "clipped", "EXR")
+
+
+def test_an_unreadable_image_target_is_one_line(cli_files, capsys):
+    folder, scene, _ = cli_files
+    junk = folder / "junk.png"
+    junk.write_bytes(b"\x89PNG not really")
+    _fails(capsys, ["fit-image", scene, "--target", str(junk), "--bsdf", "mat", "-o", str(folder / "o.json")],
+           "junk.png", "not a readable image")
+
+
 def test_replaced_bsdf_is_not_seen():
     """A model starts from its defaults: two scenes that differ only in the BSDF being
     replaced give the same fit."""
