@@ -441,6 +441,10 @@ def fit_image(scene, target, bsdf, model=None, params=None, lobes=2, spp=16, ite
         raise ShadelabError(f"unknown loss '{loss}': choose one of {', '.join(LOSSES)}")
     if int(restarts) < 1 or int(iterations) < 1 or int(spp) < 1:
         raise ShadelabError("fit_image needs restarts, iterations and spp >= 1")
+    if not (isinstance(seed, (int, np.integer)) and 0 <= seed < 2 ** 32):
+        raise ShadelabError(f"seed = {seed!r}: give an integer from 0 to 2^32-1")
+    if params is not None and len(params) == 0:
+        raise ShadelabError("params = [] names no parameter; give the names to fit, or None for all")
     if model is not None:
         check_model(model, lobes)
     if start is not None and model is None:

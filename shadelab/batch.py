@@ -38,6 +38,8 @@ from .errors import ShadelabError
 
 # Model names a batch accepts: the plugin, or lafortune:N (N lobes).
 PLAIN_MODELS = ("phong", "blinnphong", "disney")
+# The most Lafortune lobes the command line offers (fit --lobes, fit-image --lobes, --models
+# lafortune:N): each lobe adds 4-10 parameters, and beyond 8 a fit runs for minutes.
 MAX_LOBES = 8
 # Times Dask reruns a task whose worker died (killed, out of memory) before giving up.
 RETRIES = 3

@@ -12,9 +12,9 @@ import os
 from .. import imageio
 from ..errors import ShadelabError
 from ..imageio import output_in_folder
+from ..batch import MAX_LOBES
 from .options import bounded_int, check_output, positive_int, run_interruptible, seed_int
 
-MAX_LOBES = 8       # each Lafortune lobe adds 4-10 parameters; beyond 8 a fit runs for minutes
 
 NAME = "fit"
 HELP = "fit a BRDF model (lafortune, phong, blinnphong, disney) to MERL/RGL/sample/XML data"

@@ -17,7 +17,8 @@ import os
 
 from .. import imageio
 from ..errors import ShadelabError
-from .options import check_output, parse_defines, positive_int, run_interruptible
+from ..batch import MAX_LOBES
+from .options import bounded_int, check_output, parse_defines, positive_int, run_interruptible, seed_int
 
 NAME = "fit-image"
 HELP = "fit a BSDF to target images of a scene by differentiable rendering (prb)"
@@ -35,7 +36,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--bsdf", required=True, metavar="ID", help="the id of the BSDF to fit")
     parser.add_argument("--model", choices=MODELS,
                         help="replace the BSDF by this model (default: fit the scene's BSDF itself)")
-    parser.add_argument("--lobes", type=positive_int, default=2, help="Lafortune lobes (default 2)")
+    parser.add_argument("--lobes", type=bounded_int(1, MAX_LOBES), default=2,
+                        help=f"Lafortune lobes, 1 to {MAX_LOBES} (default 2)")
     parser.add_argument("--params", help="comma-separated parameters to fit (default: all)")
     parser.add_argument("--loss", default="l2", choices=LOSSES)
     parser.add_argument("--iterations", type=positive_int, default=200)
@@ -52,7 +54,7 @@ def add_arguments(parser) -> None:
     parser.add_argument("--lr", type=float, default=0.05, help="Adam learning rate (default 0.05)")
     parser.add_argument("--no-mask", action="store_true",
                         help="count every pixel (default: only those where the BSDF is seen)")
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seed", type=seed_int, default=0, help="random seed, 0 to 2^32-1")
     parser.add_argument("-D", dest="defines", action="append", metavar="NAME=VALUE",
                         help="set a scene parameter ($NAME in XML)")
     parser.add_argument("-o", "--output", default="fitted.json", help="result JSON (default fitted.json)")
@@ -121,7 +123,10 @@ def _run(args) -> int:
     defines = parse_defines(args.defines)
     scene = scenes.load_scene(args.scene, defines)
     targets = _targets(scene, args.target, defines)
-    params = [p.strip() for p in args.params.split(",") if p.strip()] if args.params else None
+    params = [p.strip() for p in args.params.split(",") if p.strip()] if args.params is not None else None
+    if params == []:
+        raise ShadelabError(f"--params '{args.params}' names no parameter; give e.g. "
+                            "--params base_color,roughness, or leave it out to fit them all")
     model, start, lobes = args.model, None, args.lobes
     if args.start:
         model, start, lobes = _start(args.start, args.model, args.lobes)

@@ -141,6 +141,24 @@ def test_a_target_clipped_everywhere_on_the_object_is_one_line(cli_files, capsys
            "white.png", "clipped", "EXR")
 
 
+@pytest.mark.parametrize("option, named", [
+    (["--seed", "-1"], "--seed"), (["--seed", "4294967296"], "--seed"),
+    (["--model", "lafortune", "--lobes", "12"], "--lobes"), (["--params", ","], "--params"),
+])
+def test_bad_options_are_one_line(cli_files, capsys, option, named):
+    folder, scene, good = cli_files
+    _fails(capsys, ["fit-image", scene, "--target", str(good), "--bsdf", "mat", *option,
+                    "-o", str(folder / "o.json")], named)
+    assert not (folder / "o.json").exists()
+
+
+@pytest.mark.parametrize("kw, named", [({"seed": -1}, "seed"), ({"seed": 2.5}, "seed"), ({"params": []}, "params")])
+def test_bad_arguments_in_python_are_one_line(kw, named):
+    target = np.full((16, 16, 3), 0.2, dtype=np.float32)
+    with pytest.raises(ShadelabError, match=named):
+        fit_image(sphere_scene({"type": "diffuse"}, res=16), target, "material", model="disney", **kw)
+
+
 def test_an_unreadable_image_target_is_one_line(cli_files, capsys):
     folder, scene, _ = cli_files
     junk = folder / "junk.png"
@@ -274,7 +292,11 @@ def cli_files(tmp_path_factory):
 
 
 def _fails(capsys, argv, *words):
-    assert cli.main(argv) == 2
+    try:
+        code = cli.main(argv)
+    except SystemExit as e:                    # argparse's usage errors exit from inside
+        code = e.code
+    assert code == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "Traceback" not in err, err
     for w in words:
