@@ -151,19 +151,20 @@ class _Problem:
         # The final loss renders at FINAL_SPP_FACTOR x spp, within Dr.Jit's wavefront.
         self.final_spp = max(1, min(FINAL_SPP_FACTOR * int(spp), memory.MAX_WAVEFRONT // max(pixels)))
         self.model, self.lobes = model, lobes
-        scenes = []
+        scenes, scene_names = [], []
         for view in self.views:
             if all(view.scene is not s for s in scenes):
                 scenes.append(view.scene)
+                scene_names.append(view.scene_name)
         if model is None:
             # One BSDF object per scene (several views of one scene share it).
-            self.bsdfs = [shapes_with(s, bsdf_id)[0].bsdf() for s in scenes]
+            self.bsdfs = [shapes_with(s, bsdf_id, n)[0].bsdf() for s, n in zip(scenes, scene_names)]
             self.plugin = plugin_name(self.bsdfs[0])
         else:
             # One new BSDF shared by every scene: the fit sees nothing of the old one.
             new = load_start(self.start_dict(model, lobes, 0, start))
-            for s in scenes:
-                replace_bsdf(s, bsdf_id, new)
+            for s, n in zip(scenes, scene_names):
+                replace_bsdf(s, bsdf_id, new, n)
             self.bsdfs = [new]
             self.plugin = model
         self.scene_params = [mi.traverse(b) for b in self.bsdfs]

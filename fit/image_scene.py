@@ -25,6 +25,7 @@ class View:
     mask: np.ndarray            # H x W, 1 where the pixel counts in the loss
     name: str
     measured: np.ndarray | None = None  # H x W, 0 where the target's pixel is clipped (not a measurement)
+    scene_name: str = "the scene"       # how an error names the scene: its file for a SCENE=IMG view
 
 
 def load_scene(scene):
@@ -97,17 +98,19 @@ def decode_bitmap(bitmap) -> tuple[np.ndarray, np.ndarray | None]:
     return np.array(linear, dtype=np.float32), (~clipped).astype(np.float32)
 
 
-def film_size(scene, sensor: int) -> tuple[int, int]:
+def film_size(scene, sensor: int, scene_name: str = "the scene", target: str | None = None) -> tuple[int, int]:
     sensors = scene.sensors()
     if not 0 <= sensor < len(sensors):
-        raise ShadelabError(f"sensor index {sensor} is out of range: the scene has {len(sensors)} "
-                            "sensor(s), numbered from 0")
+        seen = f"{target} is seen by sensor {sensor}, which" if target else f"sensor index {sensor}"
+        raise ShadelabError(f"{seen} is out of range: {scene_name} has {len(sensors)} sensor(s), "
+                            "numbered from 0 (one target per sensor, or a (scene, image) pair for "
+                            "another scene's sensor 0)")
     w, h = sensors[sensor].film().crop_size()
     return int(w), int(h)
 
 
 def check_size(view: View) -> None:
-    w, h = film_size(view.scene, view.sensor)
+    w, h = film_size(view.scene, view.sensor, view.scene_name, view.name)
     th, tw = view.target.shape[:2]
     if (tw, th) != (w, h):
         raise ShadelabError(f"{view.name} is {tw}x{th} but sensor {view.sensor}'s film is {w}x{h}; "
@@ -127,7 +130,9 @@ def make_views(scene, target) -> list[View]:
         view_scene, sensor = (scene, int(where)) if isinstance(where, (int, np.integer)) \
             else (load_scene(where), 0)
         image, name, measured = load_target(image, f"target {k}")
-        view = View(view_scene, sensor, image, measured.copy(), name, measured)
+        scene_name = "the scene" if isinstance(where, (int, np.integer)) else \
+            f"scene {os.fspath(where)}" if isinstance(where, (str, os.PathLike)) else f"the scene of {name}"
+        view = View(view_scene, sensor, image, measured.copy(), name, measured, scene_name)
         check_size(view)
         views.append(view)
     return views
@@ -137,19 +142,19 @@ def bsdf_ids(scene) -> list[str]:
     return sorted({s.bsdf().id() for s in scene.shapes() if s.bsdf() is not None and s.bsdf().id()})
 
 
-def shapes_with(scene, bsdf_id: str) -> list:
+def shapes_with(scene, bsdf_id: str, scene_name: str = "the scene") -> list:
     """The shapes whose BSDF has this id; an unknown id is one line listing those present."""
     shapes = [s for s in scene.shapes() if s.bsdf() is not None and s.bsdf().id() == bsdf_id]
     if not shapes:
         present = ", ".join(bsdf_ids(scene)) or "none (give the <bsdf> an id)"
-        raise ShadelabError(f"no BSDF with id '{bsdf_id}' in the scene; BSDF ids present: {present}")
+        raise ShadelabError(f"no BSDF with id '{bsdf_id}' in {scene_name}; BSDF ids present: {present}")
     return shapes
 
 
-def replace_bsdf(scene, bsdf_id: str, bsdf) -> None:
+def replace_bsdf(scene, bsdf_id: str, bsdf, scene_name: str = "the scene") -> None:
     """Put ``bsdf`` in place of the BSDF ``bsdf_id`` in every shape of the scene that uses it."""
     bsdf.set_id(bsdf_id)
-    for shape in shapes_with(scene, bsdf_id):
+    for shape in shapes_with(scene, bsdf_id, scene_name):
         shape.set_bsdf(bsdf)
 
 

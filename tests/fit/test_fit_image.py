@@ -159,6 +159,20 @@ def test_bad_arguments_in_python_are_one_line(kw, named):
         fit_image(sphere_scene({"type": "diffuse"}, res=16), target, "material", model="disney", **kw)
 
 
+def test_a_view_that_cannot_be_had_names_its_target(cli_files, capsys):
+    """A second --target with no second sensor, and another scene without the BSDF: the
+    line names the target, so the user knows which --target to fix."""
+    folder, scene, good = cli_files
+    second = folder / "second.exr"
+    mi.Bitmap(np.full((16, 16, 3), 0.2, dtype=np.float32)).write(str(second))
+    _fails(capsys, ["fit-image", scene, "--target", str(good), "--target", str(second), "--bsdf", "mat",
+                    "-o", str(folder / "o.json")], "second.exr is seen by sensor 1", "1 sensor(s)")
+    other = folder / "other.xml"
+    other.write_text(open(scene).read().replace('id="mat"', 'id="paint"'))
+    _fails(capsys, ["fit-image", scene, "--target", str(good), "--target", f"{other}={second}", "--bsdf", "mat",
+                    "-o", str(folder / "o.json")], "no BSDF with id 'mat' in the scene of", "second.exr", "paint")
+
+
 def test_an_unreadable_image_target_is_one_line(cli_files, capsys):
     folder, scene, _ = cli_files
     junk = folder / "junk.png"
@@ -412,7 +426,7 @@ def test_object_mask_in_blocks_is_the_same_disc(monkeypatch):
 
 
 def test_sensor_index_out_of_range():
-    with pytest.raises(ShadelabError, match="sensor index 3"):
+    with pytest.raises(ShadelabError, match="target 0 is seen by sensor 3, which is out of range"):
         fit_image(sphere_scene({"type": "diffuse"}, res=16), [(3, np.zeros((16, 16, 3)))], "material")
 
 
