@@ -36,7 +36,7 @@ def main():
     from shadelab.fit.image_demo import render_views, sphere_scene
     from shadelab.report.image_fitting import TRUTH
 
-    res, iterations, repeats = (48, 5, 2) if bench.quick else (96, 20, 3)
+    res, iterations, repeats = (48, 5, 2) if bench.quick else (96, 40, 5)
     target = render_views(sphere_scene(TRUTH, res=res), spp=64)[0]
     seconds = {}
 
