@@ -35,7 +35,7 @@ from shadelab.errors import ShadelabError
 from .image_models import check_model, default_names, lafortune_children, lafortune_from_phong, start_dict
 from .image_params import (axis_lr_scale, fit_parameters, lafortune_axes, lafortune_gauge, load_dict_value,
                            parameter_name, python_value)
-from .image_scene import make_views, object_mask, replace_bsdf, shapes_with, load_scene
+from .image_scene import load_scene, make_views, material_of, object_mask, replace_bsdf, shapes_with
 from .models import new_lobe_shapes
 from .optimize import FitResult
 
@@ -106,15 +106,16 @@ def plugin_name(bsdf) -> str:
     name = type_of(bsdf)
     if name is not None:
         return name
-    prefix = str(bsdf).split("[", 1)[0].strip()
+    # A built-in by its C++ class (its string form depends on its textures: principled's
+    # begins with its base colour's type).
     for name in ("diffuse", "principled", "roughconductor", "conductor", "roughplastic", "plastic",
                  "dielectric", "roughdielectric", "thindielectric", "principledthin"):
         try:
-            if str(mi.load_dict({"type": name})).split("[", 1)[0].strip() == prefix:
+            if mi.load_dict({"type": name}).class_name() == bsdf.class_name():
                 return name
         except Exception:
             continue
-    return prefix
+    return bsdf.class_name()
 
 
 def load_start(d: dict):
@@ -158,14 +159,16 @@ class _Problem:
                 scene_names.append(view.scene_name)
         if model is None:
             # One BSDF object per scene (several views of one scene share it).
-            self.bsdfs = [shapes_with(s, bsdf_id, n)[0].bsdf() for s, n in zip(scenes, scene_names)]
+            # The material inside a wrapper (twosided) is fitted; the mask finds the wrapper.
+            self.shape_bsdfs = [shapes_with(s, bsdf_id, n)[0].bsdf() for s, n in zip(scenes, scene_names)]
+            self.bsdfs = [material_of(b, bsdf_id) for b in self.shape_bsdfs]
             self.plugin = plugin_name(self.bsdfs[0])
         else:
             # One new BSDF shared by every scene: the fit sees nothing of the old one.
             new = load_start(self.start_dict(model, lobes, 0, start))
             for s, n in zip(scenes, scene_names):
                 replace_bsdf(s, bsdf_id, new, n)
-            self.bsdfs = [new]
+            self.bsdfs = self.shape_bsdfs = [new]
             self.plugin = model
         self.scene_params = [mi.traverse(b) for b in self.bsdfs]
         if names is None and model is not None:
@@ -176,7 +179,7 @@ class _Problem:
                       for p in self.parameters}
         for view in self.views:
             if isinstance(mask, str) and mask == "object":
-                view.mask = (object_mask(view.scene, view.sensor, self.bsdfs) > 0).astype(np.float32)
+                view.mask = (object_mask(view.scene, view.sensor, self.shape_bsdfs) > 0).astype(np.float32)
                 if not view.mask.any():
                     raise ShadelabError(f"{view.name}: sensor {view.sensor} sees no surface with the "
                                         f"BSDF '{bsdf_id}'; check the camera or the BSDF id")

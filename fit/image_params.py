@@ -133,8 +133,7 @@ def fit_parameters(bsdf_params, names=None) -> list[FitParameter]:
     if names is None:
         names = fittable
     if not names:
-        raise ShadelabError("the BSDF has no differentiable parameters to fit (a wrapper such as "
-                            "twosided hides its nested BSDF's); give a model to replace it")
+        raise ShadelabError("the BSDF has no differentiable parameters to fit; give a model to replace it")
     for name in names:
         if name not in keys:
             raise ShadelabError(f"the BSDF has no parameter '{name}'; it has: {', '.join(keys)}")

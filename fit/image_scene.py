@@ -151,6 +151,26 @@ def shapes_with(scene, bsdf_id: str, scene_name: str = "the scene") -> list:
     return shapes
 
 
+# Mitsuba's BSDFs that only wrap another one (their class names): a fit of the BSDF that is
+# there fits the material inside (twosided with one BSDF, as most exported scenes have).
+WRAPPERS = ("TwoSidedBRDF", "MaskBSDF", "BumpMap", "NormalMap")
+
+
+def material_of(bsdf, bsdf_id: str):
+    """The BSDF whose parameters a fit of ``bsdf`` (as it is in the scene) moves: ``bsdf``
+    itself, or the one BSDF a wrapper (twosided, mask, bumpmap, normalmap) holds, unwrapped
+    as deep as they nest. A wrapper of two BSDFs (twosided with another back) is one line."""
+    while bsdf.class_name() in WRAPPERS:
+        hierarchy = mi.traverse(bsdf).hierarchy
+        inner = [node for node, (parent, _) in hierarchy.items()
+                 if parent is bsdf and isinstance(node, mi.BSDF)]
+        if len(inner) != 1:
+            raise ShadelabError(f"the BSDF '{bsdf_id}' is a {bsdf.class_name()} of {len(inner)} BSDFs; "
+                                "give a model to replace it, or give the scene one BSDF to fit there")
+        bsdf = inner[0]
+    return bsdf
+
+
 def replace_bsdf(scene, bsdf_id: str, bsdf, scene_name: str = "the scene") -> None:
     """Put ``bsdf`` in place of the BSDF ``bsdf_id`` in every shape of the scene that uses it."""
     bsdf.set_id(bsdf_id)

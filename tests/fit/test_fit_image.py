@@ -181,6 +181,36 @@ def test_an_unreadable_image_target_is_one_line(cli_files, capsys):
            "junk.png", "not a readable image")
 
 
+@pytest.mark.slow
+def test_the_material_inside_twosided_is_fitted():
+    """Mitsuba's own and exported scenes wrap most materials in twosided: fitting the BSDF
+    that is there (model=None) fits the principled inside it, and the result is that
+    principled (its params load as one), not the wrapper."""
+    target = _target(DISNEY, spp=64)
+    inner = {"type": "principled", "base_color": {"type": "rgb", "value": [0.5, 0.5, 0.5]}}
+    scene = sphere_scene({"type": "twosided", "material": inner})
+    result = fit_image(scene, target, "material", params=RECOVERED, spp=8, iterations=120)
+    assert result.model == "principled"
+    _assert_recovered(result.params)
+    assert isinstance(mi.load_dict({"type": result.model, **{k: result.params[k] for k in RECOVERED}}), mi.BSDF)
+
+
+def test_a_wrapper_of_two_bsdfs_is_one_line():
+    scene = sphere_scene({"type": "twosided", "front": {"type": "disney"}, "back": {"type": "diffuse"}}, res=16)
+    with pytest.raises(ShadelabError, match="TwoSidedBRDF of 2 BSDFs; give a model"):
+        fit_image(scene, np.zeros((16, 16, 3), dtype=np.float32), "material")
+
+
+def test_a_builtin_is_named_by_its_class_whatever_its_textures():
+    """principled's string form starts with its base colour's type: an rgb base colour
+    named the fitted model 'Principled BSDF :', whose XML and JSON did not load."""
+    from shadelab.fit.image import plugin_name
+    assert plugin_name(mi.load_dict({"type": "principled", "base_color": {"type": "rgb", "value": [0.1, 0.2, 0.3]}})) \
+        == "principled"
+    assert plugin_name(mi.load_dict({"type": "roughconductor"})) == "roughconductor"
+    assert plugin_name(mi.load_dict({"type": "disney"})) == "disney"
+
+
 def test_replaced_bsdf_is_not_seen():
     """A model starts from its defaults: two scenes that differ only in the BSDF being
     replaced give the same fit."""
@@ -453,6 +483,10 @@ def test_frozen_step_matches_traced():
 
 
 def test_bsdf_without_differentiable_parameters():
-    scene = sphere_scene({"type": "twosided", "bsdf": {"type": "diffuse"}}, res=16)
+    scene = sphere_scene({"type": "null"}, res=16)
     with pytest.raises(ShadelabError, match="no differentiable parameters"):
         fit_image(scene, np.zeros((16, 16, 3)), "material")
+    # the diffuse inside a twosided has one (its reflectance): it is fitted
+    scene = sphere_scene({"type": "twosided", "bsdf": {"type": "diffuse"}}, res=16)
+    result = fit_image(scene, np.full((16, 16, 3), 0.1, dtype=np.float32), "material", spp=2, iterations=3)
+    assert result.model == "diffuse" and "reflectance" in result.params
