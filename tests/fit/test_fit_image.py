@@ -1,5 +1,6 @@
 """Fitting from images (`shadelab.fit.fit_image`, `shadelab fit-image`): recovery of known
 materials, measured targets relit, textures from several views, ranges, bad input."""
+import gc
 import json
 import os
 
@@ -209,6 +210,32 @@ def test_a_builtin_is_named_by_its_class_whatever_its_textures():
         == "principled"
     assert plugin_name(mi.load_dict({"type": "roughconductor"})) == "roughconductor"
     assert plugin_name(mi.load_dict({"type": "disney"})) == "disney"
+
+
+@pytest.mark.slow
+def test_mitsubas_matpreview_scene(capsys):
+    """Mitsuba's own matpreview scene (a serialized mesh, its HDR environment as the only
+    light, a Gaussian film filter, the material's BSDF referenced by id): the plastic
+    'bsdf-matpreview' is replaced by a Disney model fitted to one 96x72 image of the
+    material. Measured: base colour within 0.014, roughness 0.015, metallic 0.052 (lit by
+    the environment alone, metallic trades off against base colour; the demo sphere's point
+    light pins it to 0.005)."""
+    from shadelab.data import load_matpreview
+    shared_path("scenes", "matpreview", "matpreview.xml")
+    size = dict(width=96, height=72, max_depth=3)
+    truth_scene, _ = load_matpreview(DISNEY, **size)
+    target = np.array(mi.render(truth_scene, spp=128, seed=1))
+    del truth_scene                  # a live scene's BSDFs keep dr.freeze from recording the step
+    gc.collect()
+    scene, _ = load_matpreview(None, **size)
+    result = fit_image(scene, target, "bsdf-matpreview", model="disney", params=RECOVERED, spp=8, iterations=120)
+    color = np.array(result.params["base_color"]["value"])
+    print(f"matpreview: base colour {np.round(color, 3)}, roughness {result.params['roughness']:.3f}, "
+          f"metallic {result.params['metallic']:.3f}, {result.seconds:.1f} s")
+    assert np.max(np.abs(color - DISNEY["base_color"]["value"])) < 0.03
+    assert abs(result.params["roughness"] - DISNEY["roughness"]) < 0.05
+    assert abs(result.params["metallic"] - DISNEY["metallic"]) < 0.1
+    assert result.step_seconds < 0.1    # the frozen step (tracing each one takes about 8x)
 
 
 def test_replaced_bsdf_is_not_seen():
