@@ -217,7 +217,7 @@ def test_mitsubas_matpreview_scene(capsys):
     """Mitsuba's own matpreview scene (a serialized mesh, its HDR environment as the only
     light, a Gaussian film filter, the material's BSDF referenced by id): the plastic
     'bsdf-matpreview' is replaced by a Disney model fitted to one 96x72 image of the
-    material. Measured: base colour within 0.014, roughness 0.015, metallic 0.052 (lit by
+    material. Measured: base colour within 0.011, roughness 0.017, metallic 0.051 (lit by
     the environment alone, metallic trades off against base colour; the demo sphere's point
     light pins it to 0.005)."""
     from shadelab.data import load_matpreview
