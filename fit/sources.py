@@ -43,6 +43,9 @@ def load_source(path: str, n: int = 100_000, seed: int = 0, sampling: str = "str
 
     ext = os.path.splitext(path)[1].lower()
     name = os.path.splitext(os.path.basename(path))[0]
+    if not os.path.exists(path):
+        raise ShadelabError(f"{path}: no such file or folder; give a .bsdf (RGL), .binary (MERL), "
+                            ".npz/.csv (samples) or .xml (one <bsdf>) file, or a folder of them")
     if ext not in EXTENSIONS:
         raise ShadelabError(f"{path}: unknown source type '{ext}'; give one of {', '.join(EXTENSIONS)}")
     if not os.path.isfile(path):

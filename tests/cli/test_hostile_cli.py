@@ -250,6 +250,8 @@ CASES += [
      "paint.binary"),
     ("fit-npz-garbage", _fit_source("paint.npz", b"PK\x03\x04 not a zip"), "paint.npz"),
     ("fit-csv-text", _fit_source("paint.csv", b"theta_i,phi_i\nfoo,bar\n"), "paint.csv"),
+    ("fit-source-missing", lambda f: (["fit", str(f / "no_such_material"), *QUICK_FIT], None),
+     "no_such_material: no such file or folder"),
     # an XML <bsdf> its plugin refuses: the plugin's own line after the file, not its traceback
     ("fit-xml-plugin-refuses", _fit_source("paint.xml", b'<bsdf type="phong"><float name="exponent" value="-3"/></bsdf>'),
      "paint.xml: phong: exponent = -3"),
