@@ -36,11 +36,6 @@ def load_scene(scene):
     return scenes.load_scene(str(scene))
 
 
-# Files whose pixels are linear radiance as stored; any other format Mitsuba reads (PNG, JPEG,
-# ...) holds integer code values, decoded through its transfer curve (sRGB for 8-bit files).
-LINEAR_FORMATS = (".exr", ".hdr", ".rgbe", ".pfm")
-
-
 def load_target(target, name="target") -> tuple[np.ndarray, str, np.ndarray]:
     """(H x W x 3 float32 linear image, its name, H x W measured mask) from an array or an
     image file; checked finite.
@@ -63,8 +58,8 @@ def load_target(target, name="target") -> tuple[np.ndarray, str, np.ndarray]:
         name = path
     else:
         array = np.asarray(target)
-        bitmap = mi.Bitmap(np.ascontiguousarray(array)) if array.dtype.kind in "ui" and array.ndim in (2, 3) \
-            else None
+        pixels = array.ndim == 2 or (array.ndim == 3 and array.shape[2] in (1, 3, 4))
+        bitmap = mi.Bitmap(np.ascontiguousarray(array)) if array.dtype.kind in "ui" and pixels else None
         image = array.astype(np.float32) if bitmap is None else None
     if bitmap is not None:
         image, measured = decode_bitmap(bitmap)

@@ -3,7 +3,9 @@
 
 The page is driven through its data-testid hooks; a view counts as redrawn when its
 ``data-version`` goes up (the page stamps it after Plotly or the <img> finished). The
-first test also saves the README's screenshot, docs/explore.png.
+first test also takes the README's screenshot: into docs/explore.png when
+SHADELAB_UPDATE_SCREENSHOT=1, else into a temporary folder (a test run leaves the
+checkout as it was).
 """
 import concurrent.futures
 import os
@@ -21,6 +23,7 @@ from checks import REPOSITORY as REPO
 
 FIT_JSON = os.path.join(REPO, "scenes", "materials", "rgl_golden_yellow_lafortune2.json")
 SCREENSHOT = os.path.join(REPO, "docs", "explore.png")
+UPDATE_SCREENSHOT = os.environ.get("SHADELAB_UPDATE_SCREENSHOT") == "1"
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 TIMEOUT_MS = 30_000
 
@@ -106,7 +109,7 @@ def page(browser, server):
     p.page.close()
 
 
-def test_page_loads_with_no_console_errors_and_no_failed_requests(page):
+def test_page_loads_with_no_console_errors_and_no_failed_requests(page, tmp_path):
     """Runs first: the checks of the fresh page, then the README's screenshot."""
     models = page.page.eval_on_selector("[data-testid=model-select]", "s => [...s.options].map(o => o.value)")
     assert {"phong", "blinnphong", "lafortune", "disney", "principled",
@@ -122,7 +125,9 @@ def test_page_loads_with_no_console_errors_and_no_failed_requests(page):
     page.page.select_option("[data-testid=model-select]", "fitted: rgl_golden_yellow_lafortune2")
     page.page.select_option("[data-testid=compare-select]", "disney")
     page.wait_idle()
-    page.page.screenshot(path=SCREENSHOT)
+    shot = SCREENSHOT if UPDATE_SCREENSHOT else str(tmp_path / "explore.png")
+    page.page.screenshot(path=shot)
+    assert os.path.getsize(shot) > 10_000
     assert page.problems == []
     page.page.select_option("[data-testid=compare-select]", "")
     page.wait_idle()
