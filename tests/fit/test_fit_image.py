@@ -134,6 +134,19 @@ def test_integer_targets_are_code_values_and_clipped_pixels_no_data():
     assert image.shape == (4, 4, 3) and measured[0].sum() == 0 and measured[1:].all()
 
 
+# Radiance RGBE shares one exponent per pixel: a channel is good to 1/256 of the pixel's largest.
+@pytest.mark.parametrize("suffix, tolerance", [(".exr", 1e-6), (".hdr", 4.0 / 256), (".pfm", 1e-6)])
+def test_float_image_files_are_linear_and_every_pixel_counts(tmp_path, suffix, tolerance):
+    from shadelab.fit.image_scene import load_target
+    rng = np.random.default_rng(3)
+    linear = rng.uniform(0.01, 4.0, (6, 5, 3)).astype(np.float32)     # above 1: HDR, not clipped
+    path = tmp_path / f"t{suffix}"
+    mi.Bitmap(linear).write(str(path))
+    image, name, measured = load_target(path)
+    assert name == str(path) and measured.all()
+    assert np.allclose(image, linear, rtol=1e-6, atol=tolerance)
+
+
 def test_a_target_clipped_everywhere_on_the_object_is_one_line(cli_files, capsys):
     folder, scene, _ = cli_files
     white = folder / "white.png"
