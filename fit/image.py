@@ -190,7 +190,8 @@ class _Problem:
                 view.mask = view.mask * view.measured
                 if seen.any() and not view.mask.any():
                     raise ShadelabError(f"{view.name}: every pixel of the object is clipped (a channel at "
-                                        "the top code value); give a shorter exposure or an HDR (EXR) target")
+                                        "the top code value) or transparent (alpha 0); give a shorter "
+                                        "exposure or an HDR (EXR) target, with alpha 1 on the object")
         self.targets = [mi.TensorXf(v.target) for v in self.views]
         self.masks = [mi.TensorXf(np.repeat(v.mask[:, :, None], 3, axis=2)) for v in self.views]
 

@@ -44,7 +44,8 @@ def load_target(target, name="target") -> tuple[np.ndarray, str, np.ndarray]:
     8- or 16-bit PNG, a JPEG, a uint8 array) is a photograph's code values: Mitsuba decodes
     them to linear [0, 1] with the file's transfer curve (sRGB for 8-bit), and a pixel with
     a channel at the top code value (255) is clipped, its radiance unknown: its measured
-    mask is 0, so the loss leaves it out (a clipped highlight would pull the fit down).
+    mask is 0, so the loss leaves it out (a clipped highlight would pull the fit down). So is
+    a pixel whose alpha is 0, when the image has an alpha channel (a cut-out photograph).
     """
     if isinstance(target, (str, os.PathLike)):
         path = os.fspath(target)
@@ -61,14 +62,20 @@ def load_target(target, name="target") -> tuple[np.ndarray, str, np.ndarray]:
         pixels = array.ndim == 2 or (array.ndim == 3 and array.shape[2] in (1, 3, 4))
         bitmap = mi.Bitmap(np.ascontiguousarray(array)) if array.dtype.kind in "ui" and pixels else None
         image = array.astype(np.float32) if bitmap is None else None
+    alpha = None
     if bitmap is not None:
         image, measured = decode_bitmap(bitmap)
+        if bitmap.pixel_format() in (mi.Bitmap.PixelFormat.RGBA, mi.Bitmap.PixelFormat.YA):
+            alpha = np.array(bitmap.convert(mi.Bitmap.PixelFormat.RGBA, mi.Struct.Type.Float32,
+                                            srgb_gamma=False))[:, :, 3]
     else:
         measured = None
     if image.ndim == 2:
         image = image[:, :, None]
     if image.ndim != 3 or image.shape[2] not in (1, 3, 4):
         raise ShadelabError(f"{name} has shape {image.shape}; give an H x W x 3 (RGB) image")
+    if image.shape[2] == 4 and alpha is None:
+        alpha = image[:, :, 3]
     image = np.repeat(image, 3, axis=2) if image.shape[2] == 1 else image[:, :, :3]
     bad = ~np.isfinite(image)
     if bad.any():
@@ -76,7 +83,9 @@ def load_target(target, name="target") -> tuple[np.ndarray, str, np.ndarray]:
                             "infinity); fix or crop them before fitting")
     if measured is None:
         measured = np.ones(image.shape[:2], dtype=np.float32)
-    return np.ascontiguousarray(image, dtype=np.float32), name, measured
+    if alpha is not None:           # a cut-out photograph: where alpha is 0 there is no object
+        measured = measured * (alpha > 0)
+    return np.ascontiguousarray(image, dtype=np.float32), name, measured.astype(np.float32)
 
 
 def decode_bitmap(bitmap) -> tuple[np.ndarray, np.ndarray | None]:

@@ -267,8 +267,11 @@ def dask_client(workers: int | None, scheduler: str | None):
     main = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
     try:
+        # Dask's own logs stay quiet below CRITICAL: a task's error reaches its record through
+        # its future, and a Ctrl-C under load made a busy worker log a heartbeat traceback
+        # (ERROR) as the scheduler closed, under the client's one line.
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                               silence_logs=logging.ERROR)
+                               silence_logs=logging.CRITICAL)
     finally:
         if previous is not None:
             signal.signal(signal.SIGINT, previous)

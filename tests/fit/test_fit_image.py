@@ -147,12 +147,33 @@ def test_float_image_files_are_linear_and_every_pixel_counts(tmp_path, suffix, t
     assert np.allclose(image, linear, rtol=1e-6, atol=tolerance)
 
 
+def test_a_cut_out_photographs_transparent_pixels_are_no_data(tmp_path):
+    """RGBA targets: where alpha is 0 there is no object (a photograph's background cut out),
+    so those pixels are left out; partial alpha (an edge) counts; an 8-bit one is decoded."""
+    from shadelab.fit.image_scene import load_target
+    rgba = np.full((4, 4, 4), 0.5, dtype=np.float32)
+    rgba[0, :, 3] = 0.0
+    rgba[1, 0, 3] = 0.3
+    for target in (rgba, (rgba * 255).astype(np.uint8)):
+        image, _, measured = load_target(target)
+        assert image.shape == (4, 4, 3) and measured[0].sum() == 0 and measured[1:].all()
+    path = tmp_path / "cut.png"
+    mi.Bitmap((rgba * 255).astype(np.uint8)).write(str(path))
+    image, _, measured = load_target(path)
+    assert measured[0].sum() == 0 and measured[1:].all()
+    assert np.allclose(image[2, 2], ((127 / 255 + 0.055) / 1.055) ** 2.4, atol=1e-4)
+
+
 def test_a_target_clipped_everywhere_on_the_object_is_one_line(cli_files, capsys):
     folder, scene, _ = cli_files
     white = folder / "white.png"
     mi.Bitmap(np.full((16, 16, 3), 255, dtype=np.uint8)).write(str(white))
     _fails(capsys, ["fit-image", scene, "--target", str(white), "--bsdf", "mat", "-o", str(folder / "o.json")],
            "white.png", "clipped", "EXR")
+    clear = folder / "clear.exr"
+    mi.Bitmap(np.zeros((16, 16, 4), dtype=np.float32)).write(str(clear))
+    _fails(capsys, ["fit-image", scene, "--target", str(clear), "--bsdf", "mat", "-o", str(folder / "o.json")],
+           "clear.exr", "alpha 0")
 
 
 @pytest.mark.parametrize("option, named", [
