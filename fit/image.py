@@ -20,6 +20,7 @@ render at 4 x ``spp`` with a fixed seed, is least wins. The step is recorded onc
 """
 from __future__ import annotations
 
+import functools
 import gc
 import re
 import time
@@ -108,14 +109,20 @@ def plugin_name(bsdf) -> str:
         return name
     # A built-in by its C++ class (its string form depends on its textures: principled's
     # begins with its base colour's type).
+    return _builtin_names(mi.variant()).get(bsdf.class_name(), bsdf.class_name())
+
+
+@functools.lru_cache(maxsize=None)
+def _builtin_names(variant: str) -> dict[str, str]:
+    """{C++ class name: XML type} of the built-in BSDFs a fit may meet, loaded once per variant."""
+    names = {}
     for name in ("diffuse", "principled", "roughconductor", "conductor", "roughplastic", "plastic",
                  "dielectric", "roughdielectric", "thindielectric", "principledthin"):
         try:
-            if mi.load_dict({"type": name}).class_name() == bsdf.class_name():
-                return name
-        except Exception:
+            names.setdefault(mi.load_dict({"type": name}).class_name(), name)
+        except Exception:       # a plugin this variant lacks
             continue
-    return bsdf.class_name()
+    return names
 
 
 def load_start(d: dict):
@@ -185,13 +192,12 @@ class _Problem:
                                         f"BSDF '{bsdf_id}'; check the camera or the BSDF id")
             elif mask is not None:
                 view.mask = np.asarray(mask, dtype=np.float32).reshape(view.target.shape[:2])
-            if view.measured is not None:       # clipped pixels of a photograph are no data
-                seen = view.mask > 0
-                view.mask = view.mask * view.measured
-                if seen.any() and not view.mask.any():
-                    raise ShadelabError(f"{view.name}: every pixel of the object is clipped (a channel at "
-                                        "the top code value) or transparent (alpha 0); give a shorter "
-                                        "exposure or an HDR (EXR) target, with alpha 1 on the object")
+            seen = view.mask > 0                # a photograph's clipped or alpha-0 pixels are no data
+            view.mask = view.mask * view.measured
+            if seen.any() and not view.mask.any():
+                raise ShadelabError(f"{view.name}: every pixel of the object is clipped (a channel at "
+                                    "the top code value) or transparent (alpha 0); give a shorter "
+                                    "exposure or an HDR (EXR) target, with alpha 1 on the object")
         self.targets = [mi.TensorXf(v.target) for v in self.views]
         self.masks = [mi.TensorXf(np.repeat(v.mask[:, :, None], 3, axis=2)) for v in self.views]
 

@@ -24,7 +24,7 @@ class View:
     target: np.ndarray          # H x W x 3, linear
     mask: np.ndarray            # H x W, 1 where the pixel counts in the loss
     name: str
-    measured: np.ndarray | None = None  # H x W, 0 where the target's pixel is clipped (not a measurement)
+    measured: np.ndarray        # H x W, 0 where the target's pixel is no data (clipped, alpha 0)
     scene_name: str = "the scene"       # how an error names the scene: its file for a SCENE=IMG view
 
 
@@ -62,44 +62,38 @@ def load_target(target, name="target") -> tuple[np.ndarray, str, np.ndarray]:
         pixels = array.ndim == 2 or (array.ndim == 3 and array.shape[2] in (1, 3, 4))
         bitmap = mi.Bitmap(np.ascontiguousarray(array)) if array.dtype.kind in "ui" and pixels else None
         image = array.astype(np.float32) if bitmap is None else None
-    alpha = None
+    measured = None
     if bitmap is not None:
         image, measured = decode_bitmap(bitmap)
-        if bitmap.pixel_format() in (mi.Bitmap.PixelFormat.RGBA, mi.Bitmap.PixelFormat.YA):
-            alpha = np.array(bitmap.convert(mi.Bitmap.PixelFormat.RGBA, mi.Struct.Type.Float32,
-                                            srgb_gamma=False))[:, :, 3]
-    else:
-        measured = None
     if image.ndim == 2:
         image = image[:, :, None]
     if image.ndim != 3 or image.shape[2] not in (1, 3, 4):
         raise ShadelabError(f"{name} has shape {image.shape}; give an H x W x 3 (RGB) image")
-    if image.shape[2] == 4 and alpha is None:
-        alpha = image[:, :, 3]
+    if measured is None:            # a float image: every pixel counts, but where alpha is 0
+        measured = (image[:, :, 3] > 0) if image.shape[2] == 4 else np.ones(image.shape[:2], dtype=bool)
     image = np.repeat(image, 3, axis=2) if image.shape[2] == 1 else image[:, :, :3]
     bad = ~np.isfinite(image)
     if bad.any():
         raise ShadelabError(f"{name} holds {int(bad.any(axis=2).sum())} non-finite pixels (NaN or "
                             "infinity); fix or crop them before fitting")
-    if measured is None:
-        measured = np.ones(image.shape[:2], dtype=np.float32)
-    if alpha is not None:           # a cut-out photograph: where alpha is 0 there is no object
-        measured = measured * (alpha > 0)
     return np.ascontiguousarray(image, dtype=np.float32), name, measured.astype(np.float32)
 
 
 def decode_bitmap(bitmap) -> tuple[np.ndarray, np.ndarray | None]:
-    """(linear float32 pixels, measured mask or None) of a Mitsuba bitmap: an integer one
-    decoded through its transfer curve, its pixels at the top code value marked clipped."""
+    """(pixels, measured mask) of a Mitsuba bitmap. A float one: its pixels as they are, and
+    None (the caller reads a 4th channel as alpha, as for an array). An integer one: linear
+    RGB through its transfer curve, measured where no channel is at the top code value
+    (clipped) and alpha, if it has one, is above 0."""
     if bitmap.component_format() in (mi.Struct.Type.Float16, mi.Struct.Type.Float32, mi.Struct.Type.Float64):
         return np.array(bitmap, dtype=np.float32), None
     raw = np.array(bitmap)
     raw = raw.reshape(raw.shape[0], raw.shape[1], -1)
-    colour = raw[:, :, :1] if bitmap.pixel_format() in (mi.Bitmap.PixelFormat.Y, mi.Bitmap.PixelFormat.YA) \
-        else raw[:, :, :3]
-    clipped = (colour >= np.iinfo(raw.dtype).max).any(axis=2)
+    grey = bitmap.pixel_format() in (mi.Bitmap.PixelFormat.Y, mi.Bitmap.PixelFormat.YA)
+    measured = ~(raw[:, :, :1 if grey else 3] >= np.iinfo(raw.dtype).max).any(axis=2)
+    if bitmap.pixel_format() in (mi.Bitmap.PixelFormat.RGBA, mi.Bitmap.PixelFormat.YA):
+        measured &= raw[:, :, -1] > 0
     linear = bitmap.convert(mi.Bitmap.PixelFormat.RGB, mi.Struct.Type.Float32, srgb_gamma=False)
-    return np.array(linear, dtype=np.float32), (~clipped).astype(np.float32)
+    return np.array(linear, dtype=np.float32), measured
 
 
 def film_size(scene, sensor: int, scene_name: str = "the scene", target: str | None = None) -> tuple[int, int]:
@@ -136,7 +130,8 @@ def make_views(scene, target) -> list[View]:
         image, name, measured = load_target(image, f"target {k}")
         scene_name = "the scene" if isinstance(where, (int, np.integer)) else \
             f"scene {os.fspath(where)}" if isinstance(where, (str, os.PathLike)) else f"the scene of {name}"
-        view = View(view_scene, sensor, image, measured.copy(), name, measured, scene_name)
+        view = View(view_scene, sensor, image, np.ones(image.shape[:2], dtype=np.float32), name, measured,
+                    scene_name)
         check_size(view)
         views.append(view)
     return views
