@@ -50,7 +50,8 @@ def load_target(target, name="target") -> tuple[np.ndarray, str, np.ndarray]:
     if isinstance(target, (str, os.PathLike)):
         path = os.fspath(target)
         if not os.path.isfile(path):
-            raise ShadelabError(f"target {path}: no such file")
+            raise ShadelabError(f"target {path}: " + ("a folder; give an image file" if os.path.isdir(path)
+                                                      else "no such file"))
         try:
             bitmap = mi.Bitmap(path)
         except Exception as e:

@@ -214,6 +214,10 @@ def test_an_unreadable_image_target_is_one_line(cli_files, capsys):
     junk.write_bytes(b"\x89PNG not really")
     _fails(capsys, ["fit-image", scene, "--target", str(junk), "--bsdf", "mat", "-o", str(folder / "o.json")],
            "junk.png", "not a readable image")
+    folder_target = folder / "shots.exr"
+    folder_target.mkdir()
+    _fails(capsys, ["fit-image", scene, "--target", str(folder_target), "--bsdf", "mat", "-o", str(folder / "o.json")],
+           "shots.exr", "a folder")
 
 
 @pytest.mark.slow
