@@ -99,17 +99,18 @@ def _check_xml_syntax(path: str, text: str) -> None:
                             "fix the markup at that line") from None
 
 
-_MI_PREFIX = re.compile(r"^\s*\[[\w.]+:\d+\]\s*")
+_MI_LOCATION = re.compile(r"\[[\w.]+\.(?:cpp|h|inl):\d+\]\s*")
 
 
 def mitsuba_message(e: Exception) -> str:
-    """Mitsuba's exception text without its [file.cpp:123] prefixes, on one line."""
+    """Mitsuba's exception text without its [file.cpp:123] source locations (at the start
+    of a line or inside it), on one line."""
     text = str(e)
     cause = e.__cause__
     while cause is not None:             # traced plugin errors hide the real reason here
         text = str(cause)
         cause = cause.__cause__
-    lines = [_MI_PREFIX.sub("", ln).strip() for ln in text.splitlines() if ln.strip()]
+    lines = [_MI_LOCATION.sub("", ln).strip() for ln in text.splitlines() if ln.strip()]
     return " ".join(lines)
 
 
