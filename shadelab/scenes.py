@@ -9,6 +9,7 @@ Mitsuba's parser errors are turned into one line that names the file, the line a
 from __future__ import annotations
 
 import ast
+import copy
 import importlib.util
 import inspect
 import os
@@ -16,7 +17,7 @@ import re
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 
-from . import assets
+from . import assets, xmlscene
 from .errors import ShadelabError
 
 
@@ -168,7 +169,8 @@ def user_code_error(path: str, e: BaseException) -> ShadelabError:
         if same(tb.tb_frame.f_code.co_filename):
             line = tb.tb_lineno
         tb = tb.tb_next
-    text = e.msg if isinstance(e, SyntaxError) else str(e)
+    text = e.msg if isinstance(e, SyntaxError) else (
+        f"the scene exits with {e.code!r}" if isinstance(e, SystemExit) else str(e))
     where = f"{path}:{line}" if line else path
     return ShadelabError(f"{where}: {type(e).__name__}: {' '.join(text.split())}; fix the scene file")
 
@@ -179,7 +181,7 @@ def load_python_module(path: str):
     module = importlib.util.module_from_spec(spec)
     try:
         spec.loader.exec_module(module)
-    except Exception as e:
+    except (Exception, SystemExit) as e:      # sys.exit() in a scene is its error, not shadelab's exit
         raise user_code_error(path, e) from None
     return module
 
@@ -222,7 +224,7 @@ def scene_dict(path: str, defines: dict[str, str] | None = None) -> dict:
         return module.scene(**{k: _coerce(v) for k, v in defines.items()})
     except ShadelabError:
         raise
-    except Exception as e:
+    except (Exception, SystemExit) as e:
         raise user_code_error(path, e) from None
 
 
@@ -241,6 +243,7 @@ class SceneSource:
         self._dict = None                  # the Python scene's dict, made once for reading
         self._dict_loaded = False
         self._assets_checked = False
+        self._xml = None
         if not self.is_python:
             with open(self.path, encoding="utf-8", errors="replace") as f:
                 self.text = f.read()
@@ -253,12 +256,19 @@ class SceneSource:
         meshes, then belong to one loaded scene only).
         """
         if not self.is_python:
-            return ET.fromstring(self.text)
+            return copy.deepcopy(self.xml().root)
         if fresh:
             return scene_dict(self.path, self.defines)
         if self._dict is None:
             self._dict = scene_dict(self.path, self.defines)
         return self._dict
+
+    def xml(self):
+        """The XML scene as Mitsuba reads it, its includes inlined (`shadelab.xmlscene`), read
+        once; a syntax error in any of its files is one line."""
+        if self._xml is None:
+            self._xml = xmlscene.read_xml_scene(self.path, self.defines)
+        return self._xml
 
     def _check_assets(self, tree) -> None:
         """Broken meshes and images: one line, no abort; once per source (edited trees name

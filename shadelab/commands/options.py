@@ -75,6 +75,13 @@ def add_scene_arguments(parser, default_scene: str | None = "default") -> None:
                         help=f"number of render threads, 1 to {MAX_THREADS} (default: one per core)")
 
 
+def add_plan_arguments(parser) -> None:
+    """What the effects planner may do (render and plan)."""
+    parser.add_argument("--no-upgrade", action="store_true",
+                        help="keep RGB for spectral inputs (the plan's variant upgrade changes the "
+                             "image: more accurate colour, more time and noise per sample)")
+
+
 def usable_variants() -> list[str]:
     """The variants of this Mitsuba build whose Dr.Jit backend can start on this machine."""
     import drjit as dr

@@ -13,7 +13,7 @@ import os
 
 from .. import planner, scenes
 from ..errors import ShadelabError
-from .options import activate, add_scene_arguments, parse_defines
+from .options import activate, add_plan_arguments, add_scene_arguments, parse_defines
 
 NAME = "plan"
 HELP = "show which effects a scene needs, what the render drops and what that saves"
@@ -21,6 +21,7 @@ HELP = "show which effects a scene needs, what the render drops and what that sa
 
 def add_arguments(parser) -> None:
     add_scene_arguments(parser)
+    add_plan_arguments(parser)
     parser.add_argument("--no-pilot", action="store_true", help="skip the pilot renders (decisions only)")
     parser.add_argument("--json", action="store_true", help="print the plan as JSON (effect -> decision)")
     parser.add_argument("--write-golden", metavar="DIR",
@@ -53,11 +54,13 @@ def run(args) -> int:
         for path in write_goldens(args.write_golden):
             print(path)
         return 0
-    planned = planner.plan_scene(args.scene, parse_defines(args.defines), args.variant)
+    planned = planner.plan_scene(args.scene, parse_defines(args.defines), args.variant,
+                                 upgrade=not args.no_upgrade)
     if args.json:
         print(json.dumps(planned.plan.golden(), indent=2))
         return 0
     costs = None if args.no_pilot else planner.pilot_cost(planned)
+    upgrade = None if args.no_pilot else planner.upgrade_cost(planned)
     print(f"plan for {planned.source.path}")
-    print(planner.format_table(planned.plan, costs))
+    print(planner.format_table(planned.plan, costs, upgrade))
     return 0

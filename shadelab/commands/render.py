@@ -15,8 +15,8 @@ import os
 
 from .. import imageio, memory, planner, render as pipeline, scenes, validate
 from ..errors import ShadelabError
-from .options import (UINT32_MAX, activate, add_scene_arguments, bounded_int, parse_defines,
-                      parse_resolution, positive_int, run_interruptible, seed_int)
+from .options import (UINT32_MAX, activate, add_plan_arguments, add_scene_arguments, bounded_int,
+                      parse_defines, parse_resolution, positive_int, run_interruptible, seed_int)
 
 NAME = "render"
 HELP = "render a scene (XML, Python or shipped name) to EXR and PNG"
@@ -33,6 +33,7 @@ def add_arguments(parser) -> None:
     parser.add_argument("--seed", type=seed_int, default=0, help="random seed, 0 to 2^32-1 (default 0)")
     parser.add_argument("--full", action="store_true",
                         help="render exactly what the scene file says (no effects plan)")
+    add_plan_arguments(parser)
     parser.add_argument("--deferred", action="store_true",
                         help="deferred shading: a G-buffer pass, then local lighting per pixel; "
                              "also writes the G-buffer layers (OUT_gbuffer.exr and pictures)")
@@ -86,7 +87,7 @@ def load_for_render(args, defines) -> tuple[object, object, str, str]:
         # A dict scene without one: Mitsuba's XML default.
         integrator = mi.load_dict({"type": "path"}) if scene.integrator() is None else None
         return scene, integrator, variant, "full (no plan)"
-    planned = planner.plan_scene(args.scene, defines, args.variant)
+    planned = planner.plan_scene(args.scene, defines, args.variant, upgrade=not args.no_upgrade)
     return planned.scene, planned.integrator(), planned.plan.variant, planner.summary_suffix(planned.plan)
 
 

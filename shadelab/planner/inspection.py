@@ -102,20 +102,32 @@ def _bsdf_lobes(bsdf) -> tuple[frozenset, bool]:
     return frozenset(lobes), has(mi.BSDFFlags.BackSide)
 
 
-def _probe_interaction(u, n):
-    """A surface interaction at random uv, both sides, random directions (n lanes)."""
+def _probe_interaction(scene, lanes, u):
+    """Surface interactions on the shapes themselves (``lanes``: a shape index per lane),
+    at random points, both sides, random directions; and which lanes found the surface.
+
+    The points are sampled on each shape and found again by a ray along the normal (a lane
+    counts where the ray finds that shape, not another in front of it), so the interaction
+    carries its shape, primitive and uv: a texture that reads the mesh (``mesh_attribute``: vertex colours) or its uv sees what a render sees.
+    """
     import drjit as dr
     import mitsuba as mi
-    si = dr.zeros(mi.SurfaceInteraction3f, n)
-    si.uv = mi.Point2f(u[0], u[1])
-    si.sh_frame = mi.Frame3f(mi.Vector3f(0, 0, 1))
-    si.n = mi.Normal3f(0, 0, 1)
+    shape = dr.gather(mi.ShapePtr, scene.shapes_dr(), mi.UInt32(lanes))
+    # Evaluated, not symbolic: a symbolic call would trace every shape of the scene, and an
+    # empty or NaN mesh (left out of ``lanes``) cannot build its sampling table.
+    with dr.scoped_set_flag(dr.JitFlag.SymbolicCalls, False):
+        ps = shape.sample_position(0.0, mi.Point2f(u[0], u[1]))
+        # An offset relative to the point's magnitude: above float32 rounding at any scale.
+        offset = 1e-3 * dr.maximum(1.0, dr.max(dr.abs(ps.p)))
+        ray = mi.Ray3f(ps.p + ps.n * offset, -ps.n)
+        si = scene.ray_intersect(ray, mi.RayFlags.All, True)
+    found = np.array(si.is_valid() & (si.shape == shape), dtype=bool)
     cos = 1.0 - u[2] * 2.0                   # both sides: two-sided and transmissive BSDFs
     sin = np.sqrt(np.maximum(0.0, (1.0 - cos) * (1.0 + cos)))
     si.wi = mi.Vector3f(sin * np.cos(2 * np.pi * u[3]), sin * np.sin(2 * np.pi * u[3]), cos)
     if mi.is_spectral:
         si.wavelengths, _ = mi.sample_rgb_spectrum(mi.Float(u[4]))
-    return si
+    return si, found
 
 
 def _weights_black(weight) -> np.ndarray:
@@ -142,30 +154,40 @@ def bsdfs_black(scene, indices=None, n: int = PROBE_SAMPLES, seed: int = 7) -> l
     if mi.variant().startswith("scalar"):
         # Scalar variants take one sample per call: probe a few, one by one.
         rows = rng.random((64, 6))
-        return [all(_scalar_probe_is_black(every[i].bsdf(), row) for row in rows) for i in indices]
+        return [_scalar_black(scene, every[i], rows) for i in indices]
     u = np.tile(rng.random((6, n)), (1, len(indices)))
-    bsdf = dr.gather(mi.BSDFPtr, scene.shapes_dr().bsdf(), mi.UInt32(np.repeat(np.asarray(indices), n)))
-    si = _probe_interaction(u, n * len(indices))
-    _, weight = bsdf.sample(mi.BSDFContext(), si, mi.Float(u[5]), mi.Point2f(u[4], u[5]), True)
+    lanes = np.repeat(np.asarray(indices), n)
+    bsdf = dr.gather(mi.BSDFPtr, scene.shapes_dr().bsdf(), mi.UInt32(lanes))
+    si, found = _probe_interaction(scene, lanes, u)
+    _, weight = bsdf.sample(mi.BSDFContext(), si, mi.Float(u[5]), mi.Point2f(u[4], u[5]), found)
     black = _weights_black(weight)             # (channels, lanes): lanes run last
     black = np.all(black.reshape(-1, len(indices) * n), axis=0).reshape(len(indices), n)
-    return [bool(np.all(row)) for row in black]
+    found = found.reshape(len(indices), n)
+    # Black only on evidence: a shape whose surface no probe ray found (an instance, a
+    # degenerate mesh) is assumed to reflect, the answer that drops nothing.
+    return [bool(np.all(row) and hit.any()) for row, hit in zip(black, found)]
 
 
-def _scalar_probe_is_black(bsdf, u) -> bool:
-    """One sample of the probe in a scalar variant."""
+def _scalar_probe_is_black(scene, shape, u) -> bool | None:
+    """One sample of the probe in a scalar variant (None: the ray did not find the shape)."""
     import mitsuba as mi
-    si = mi.SurfaceInteraction3f()
-    si.uv = mi.Point2f(u[0], u[1])
-    si.sh_frame = mi.Frame3f(mi.Vector3f(0, 0, 1))
-    si.n = mi.Normal3f(0, 0, 1)
+    ps = shape.sample_position(0.0, mi.Point2f(u[0], u[1]))
+    offset = 1e-3 * max(1.0, float(max(abs(c) for c in ps.p)))
+    si = scene.ray_intersect(mi.Ray3f(ps.p + ps.n * offset, -ps.n))
+    if not si.is_valid() or si.shape != shape:
+        return None
     cos = 1.0 - u[2] * 2.0
     sin = float(np.sqrt(max(0.0, (1.0 - cos) * (1.0 + cos))))
     si.wi = mi.Vector3f(sin * np.cos(2 * np.pi * u[3]), sin * np.sin(2 * np.pi * u[3]), cos)
     if mi.is_spectral:
         si.wavelengths, _ = mi.sample_rgb_spectrum(float(u[4]))
-    _, weight = bsdf.sample(mi.BSDFContext(), si, float(u[5]), mi.Point2f(u[4], u[5]))
+    _, weight = shape.bsdf().sample(mi.BSDFContext(), si, float(u[5]), mi.Point2f(u[4], u[5]))
     return bool(np.all(_weights_black(weight)))
+
+
+def _scalar_black(scene, shape, rows) -> bool:
+    found = [b for b in (_scalar_probe_is_black(scene, shape, row) for row in rows) if b is not None]
+    return bool(found) and all(found)
 
 
 # --------------------------------------------------------------------------------------
@@ -222,14 +244,20 @@ def _basic_facts(shape, index: int) -> ShapeFacts:
 
 
 def _reflection_facts(scene, shapes, facts, indices) -> None:
-    """Fill in which of the shapes at ``indices`` are black (one probe kernel) and, for meshes,
-    planar (with their plane) or empty."""
-    for i, black in zip(indices, bsdfs_black(scene, indices)):
-        facts[i].black = black
+    """Fill in, for meshes, which are planar (with their plane) or empty, then which of the
+    shapes at ``indices`` are black (one probe kernel). A mesh with no face of any area or
+    with a NaN corner cannot be sampled: it is not probed, and counts as reflecting."""
+    probed = []
+    for i in indices:
         if shapes[i].is_mesh():
-            top, _, _ = mesh_analysis(shapes[i], topology=False)
+            top, p, _ = mesh_analysis(shapes[i], topology=False)
             facts[i].faces, facts[i].planar, facts[i].plane = top.faces, top.planar, top.plane
             facts[i].empty = top.faces == 0
+            if top.faces == 0 or not np.isfinite(p).all():
+                continue
+        probed.append(i)
+    for i, black in zip(probed, bsdfs_black(scene, probed)):
+        facts[i].black = black
 
 
 def _inside(facts: ShapeFacts, camera: np.ndarray) -> bool:

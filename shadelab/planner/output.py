@@ -13,8 +13,9 @@ _DROPPED = {"transport": "direct only ({base} -> {decision})", "shadows": "no sh
             "media": "no media (volpath -> path)", "fog": "no fog (factor 1)"}
 
 
-def format_table(plan: Plan, costs: list[tuple[str, float]] | None = None) -> str:
-    """The plan as a text table: effect, needed, decision, reason, cost."""
+def format_table(plan: Plan, costs: list[tuple[str, float]] | None = None, upgrade=None) -> str:
+    """The plan as a text table: effect, needed, decision, reason, cost (``upgrade``: the
+    variant upgrade's measured `stage.UpgradeCost`)."""
     saved = {}
     if costs:
         for (_, before), (name, after) in zip(costs, costs[1:]):
@@ -32,6 +33,10 @@ def format_table(plan: Plan, costs: list[tuple[str, float]] | None = None) -> st
         full, planned = costs[0][1], costs[-1][1]
         lines.append(f"pilot ({PILOT_SPP} spp, <= {PILOT_MAX_SIDE} px): full {full:.2f} ms/spp, "
                      f"planned {planned:.2f} ms/spp, {full / max(planned, 1e-9):.2f}x")
+    if upgrade is not None:
+        lines.append(f"upgrade cost (pilot, {PILOT_SPP} spp): {upgrade.time:.2f}x time per spp, "
+                     f"{upgrade.noise:.2f}x noise at equal spp: {upgrade.to_equal_error:.2f}x the time "
+                     f"to the same error (--no-upgrade renders {plan.default_variant})")
     lines += [f"kept: {k}" for k in plan.kept]
     lines += [f"changed: {c}" for c in plan.changed]
     lines += [f"skipped: {s}" for s in plan.skipped]

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..errors import ShadelabError
 from .facts import EFFECTS, PLANNED_TYPES, UNBOUNDED, EmitterFacts, SceneFacts, ShapeFacts, SourceFacts
 
 
@@ -71,12 +72,18 @@ class Plan:
 
     @property
     def variant_switch(self) -> str | None:
-        """``"llvm_ad_rgb -> llvm_ad_spectral (reason)"`` when the plan picked another variant."""
+        """``"upgrade llvm_ad_rgb -> llvm_ad_spectral (changes the image: reason; ...)"`` when
+        the plan picked another variant.
+
+        Unlike a reduction, a variant upgrade changes the expected image (spectral rendering
+        of spectral inputs is more accurate than their RGB projection, and costs time and
+        noise): it is named as what it is, and ``--no-upgrade`` refuses it."""
         if self.default_variant is None or self.variant == self.default_variant:
             return None
         if any(k.startswith("--variant") for k in self.kept):
             return None                # the user asked for it: kept, not switched
-        return f"{self.default_variant} -> {self.variant} ({self.decision('colour').reason})"
+        return (f"upgrade {self.default_variant} -> {self.variant} (changes the image: "
+                f"{self.decision('colour').reason}; --no-upgrade keeps {variant_family(self.default_variant)})")
 
     def decision(self, effect: str) -> Decision:
         return next(d for d in self.decisions if d.effect == effect)
@@ -97,14 +104,29 @@ def variant_family(variant: str) -> str:
     return re.sub(r"^(scalar|llvm_ad|cuda_ad)_", "", variant)
 
 
-def choose_colour(source: SourceFacts, requested: str | None, default: str) -> tuple[str, Decision, list]:
-    """The variant for the scene's colour needs, and the explicit --variant kept over it."""
+def _listed(items) -> str:
+    """Items joined with '; ', a repeated one once with its count (five walls' spectra)."""
+    counts: dict = {}
+    for item in items:
+        counts[item] = counts.get(item, 0) + 1
+    return "; ".join(item if n == 1 else f"{item} (x{n})" for item, n in counts.items())
+
+
+def spectral_only(source: SourceFacts) -> list[str]:
+    """Spectral inputs that RGB variants cannot render (Mitsuba's blackbody has no RGB form)."""
+    return [s for s in source.spectral if s.startswith("blackbody")]
+
+
+def choose_colour(source: SourceFacts, requested: str | None, default: str,
+                  upgrade: bool = True) -> tuple[str, Decision, list]:
+    """The variant for the scene's colour needs, and the explicit --variant (or
+    --no-upgrade, ``upgrade=False``) kept over it."""
     prefix = default[: len(default) - len(variant_family(default))]
     if source.polarising:
-        family, reason = "spectral_polarized", "polariser present: " + "; ".join(source.polarising)
+        family, reason = "spectral_polarized", "polariser present: " + _listed(source.polarising)
     elif source.spectral or source.asks_spectral:
         family = "spectral"
-        reason = "spectral inputs: " + "; ".join(source.spectral or ("a spectral film",))
+        reason = "spectral inputs: " + _listed(source.spectral or ("a spectral film",))
     else:
         family, reason = "rgb", "no spectral inputs, no polariser: RGB gives the same image"
     planned = prefix + family
@@ -113,6 +135,14 @@ def choose_colour(source: SourceFacts, requested: str | None, default: str) -> t
     if requested and requested != planned:
         variant = requested
         kept.append(f"--variant {requested} kept (the plan would use {planned}: {reason})")
+    elif not upgrade and planned != default:
+        only = spectral_only(source)
+        if only:
+            raise ShadelabError(f"--no-upgrade: {only[0]} renders only in spectral variants; "
+                                "drop --no-upgrade or give the light an RGB colour")
+        variant = default
+        kept.append(f"{variant_family(default)} kept (--no-upgrade; {reason}, which "
+                    f"{variant_family(default)} renders approximately)")
     return variant, Decision("colour", family != "rgb", variant_family(variant), reason), kept
 
 
@@ -201,10 +231,10 @@ class _Transport:
     kept: list
 
 
-def decide(facts: SceneFacts, default_variant: str = "llvm_ad_rgb") -> Plan:
+def decide(facts: SceneFacts, default_variant: str = "llvm_ad_rgb", upgrade: bool = True) -> Plan:
     """The plan for ``facts``: a decision per effect and the integrator changes."""
     integ = facts.integrator
-    variant, colour, kept = choose_colour(facts.source, facts.requested_variant, default_variant)
+    variant, colour, kept = choose_colour(facts.source, facts.requested_variant, default_variant, upgrade)
     base = integ.type or "path"
     change = IntegratorChange(type=None if integ.type else "path")
     decisions = [colour, _lights(facts)]

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import copy
 import os
-import re
 import xml.etree.ElementTree as ET
 
 from .. import scenes
@@ -57,13 +56,16 @@ def _is_spectrum_pairs(value) -> bool:
 
 
 def measured_is_spectral(filename: str, folder: str = ".") -> bool:
-    """Whether an RGL ``measured`` file holds spectra (a ``spectra`` field) rather than RGB."""
-    import mitsuba as mi
+    """Whether an RGL ``measured`` file holds spectra (a ``spectra`` field) rather than RGB.
+    Its header is read by shadelab.tensorfile: mi.TensorFile trusts a corrupt one."""
+    from shadelab import tensorfile
     path = os.path.join(folder, filename)
     if not os.path.isfile(path):
         return False                       # loading reports the missing file
-    # mi.TensorFile names its fields only in its text form.
-    return "spectra" in re.findall(r'"(\w+)" =>', str(mi.TensorFile(path)))
+    try:
+        return "spectra" in tensorfile.read_fields(path)
+    except tensorfile.TensorFileError:
+        return False                       # the asset check reports the broken file
 
 
 def scan(tree: dict, folder: str = ".") -> SourceFacts:
@@ -251,7 +253,7 @@ class Source:
     def facts(self) -> SourceFacts:
         try:
             tree = self.scene.tree(fresh=False)
-        except ET.ParseError:
+        except (ET.ParseError, ShadelabError):
             return SourceFacts()           # loading reports the syntax error with its line
         return scan(tree if self.is_python else as_dict(tree), os.path.dirname(self.path))
 
@@ -279,8 +281,7 @@ class Source:
             root = doc.root
             top.set("version", root.get("version", "3.0.0"))
             text = ET.tostring(top, encoding="unicode")
-            params = {el.get("name"): el.get("value") for el in root.iter("default")}
-            params.update({k: str(v) for k, v in self.defines.items()})
+            params = self.scene.xml().parameters        # first <default> wins, then -D
             used = scenes.xml_parameters(text)
             return scenes.load_xml_text(text, os.path.dirname(os.path.abspath(self.path)),
                                         **{k: v for k, v in params.items() if k in used})

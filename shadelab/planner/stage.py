@@ -11,11 +11,13 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
+import numpy as np
+
 from .. import scenes
 from ..errors import ShadelabError
 from .inspection import inspect_scene
 from .output import PILOT_MAX_SIDE, PILOT_SPP
-from .rules import IntegratorChange, Plan, choose_colour, decide
+from .rules import IntegratorChange, Plan, choose_colour, decide, spectral_only
 from .source import Source
 
 
@@ -34,8 +36,10 @@ class Planned:
         return None if change is None else self.source.integrator(change)
 
 
-def plan_scene(spec: str, defines: dict | None = None, requested_variant: str | None = None) -> Planned:
-    """Inspect and plan a scene file; switches to the planned variant (and registers plugins)."""
+def plan_scene(spec: str, defines: dict | None = None, requested_variant: str | None = None,
+               upgrade: bool = True) -> Planned:
+    """Inspect and plan a scene file; switches to the planned variant (and registers plugins).
+    ``upgrade=False`` (``--no-upgrade``) keeps the default colour variant for spectral inputs."""
     import mitsuba as mi
     import shadelab
     from ..variant import DEFAULT_VARIANT
@@ -45,7 +49,7 @@ def plan_scene(spec: str, defines: dict | None = None, requested_variant: str | 
         shadelab.set_variant(requested_variant)
     src = source.facts()
     default = DEFAULT_VARIANT if mi.variant().startswith("llvm_") else mi.variant()
-    variant, _, _ = choose_colour(src, requested_variant, default)
+    variant, _, _ = choose_colour(src, requested_variant, default, upgrade)
     if variant != mi.variant():
         shadelab.set_variant(variant)
     loading = time.perf_counter()
@@ -54,7 +58,7 @@ def plan_scene(spec: str, defines: dict | None = None, requested_variant: str | 
     if not scene.sensors():
         raise ShadelabError(f"{source.path} has no sensor: add a <sensor> to plan or render it")
     facts = inspect_scene(scene, src, source.explicit(), requested_variant)
-    plan = decide(facts, default)
+    plan = decide(facts, default, upgrade)
     end = time.perf_counter()
     return Planned(source, plan, scene, loaded - loading, (loading - start) + (end - loaded))
 
@@ -79,3 +83,54 @@ def pilot_cost(planned: Planned, spp: int = PILOT_SPP) -> list[tuple[str, float]
     finally:
         scenes.set_resolution(scene, int(w), int(h))
     return [(name, 1000.0 * t / spp) for (name, _), t in zip(configs, times)]
+
+
+@dataclass
+class UpgradeCost:
+    """What the plan's variant upgrade costs, measured on the pilot film."""
+    time: float          # time per spp, upgraded / default variant
+    noise: float         # relative RMSE at equal spp, upgraded / default
+
+    @property
+    def to_equal_error(self) -> float:
+        """Time to reach the same error: variance falls as 1/spp."""
+        return self.time * self.noise ** 2
+
+
+def _pilot_measure(scene, spp: int, integrator=None) -> tuple[float, float]:
+    """(seconds per spp, relative RMSE of one render) on the pilot film: the error of one
+    render is that of the difference of two independent ones over sqrt(2)."""
+    from ..metrics import relative_rmse
+    from ..report.measure import best_times, render
+    film = scene.sensors()[0].film()
+    w, h = film.crop_size()
+    scale = min(1.0, PILOT_MAX_SIDE / max(w, h))
+    scenes.set_resolution(scene, max(1, round(w * scale)), max(1, round(h * scale)))
+    try:
+        seconds, = best_times([lambda: render(scene, spp, 1, integrator)], repeats=2)
+        a, b = render(scene, spp, 2, integrator), render(scene, spp, 3, integrator)
+    finally:
+        scenes.set_resolution(scene, int(w), int(h))
+    mean = 0.5 * (a + b)
+    return seconds / spp, relative_rmse(a, mean) * 2 ** 0.5 if float(np.mean(mean)) > 0 else float("nan")
+
+
+def upgrade_cost(planned: Planned, spp: int = PILOT_SPP) -> UpgradeCost | None:
+    """Time and noise of the upgraded variant against the default one, each rendering the
+    scene with its own integrator on the pilot film; None without an upgrade. Loads the
+    scene a second time (in the default variant) and switches back: `shadelab plan` only.
+    """
+    import shadelab
+    plan = planned.plan
+    if plan.variant_switch is None or spectral_only(planned.source.facts()):
+        return None                    # no upgrade, or one the default variant cannot render
+    full = planned.integrator(IntegratorChange(type="path")) if planned.scene.integrator() is None else None
+    upgraded = _pilot_measure(planned.scene, spp, full)
+    try:
+        shadelab.set_variant(plan.default_variant)
+        scene = Source(planned.source.path, planned.source.defines).load()
+        default = _pilot_measure(scene, spp, planned.integrator(IntegratorChange(type="path"))
+                                 if scene.integrator() is None else None)
+    finally:
+        shadelab.set_variant(plan.variant)
+    return UpgradeCost(upgraded[0] / max(default[0], 1e-12), upgraded[1] / max(default[1], 1e-12))

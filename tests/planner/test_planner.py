@@ -3,6 +3,7 @@ reduction rendered planned vs full (within the Monte-Carlo noise of two full ren
 cases, golden plans of every shipped scene, and the plan/render commands."""
 import json
 import os
+import re
 
 import numpy as np
 import pytest
@@ -386,7 +387,8 @@ def test_render_names_reductions_and_full_renders_as_written(tmp_path, capsys):
 
 def test_variant_switch_is_named_in_the_summary_and_the_table():
     polar = planner.decide(facts([sphere()], [POINT], source=planner.SourceFacts(polarising=("polarizer bsdf",))))
-    switch = "variant llvm_ad_rgb -> llvm_ad_spectral_polarized (polariser present: polarizer bsdf)"
+    switch = ("variant upgrade llvm_ad_rgb -> llvm_ad_spectral_polarized (changes the image: polariser "
+              "present: polarizer bsdf; --no-upgrade keeps rgb)")
     assert planner.summary_suffix(polar).startswith("plan: " + switch + ", direct only")
     assert switch in planner.format_table(polar)
     # Asked for on the command line: kept, not a switch.
@@ -397,8 +399,52 @@ def test_variant_switch_is_named_in_the_summary_and_the_table():
 def test_render_of_a_spectral_scene_names_the_variant_switch(tmp_path, capsys, variant):
     assert cli.main(["render", data("blackbody"), "-o", str(tmp_path / "b"), "--spp", "1", "--res", "8x8"]) == 0
     out = capsys.readouterr().out
-    assert "llvm_ad_spectral" in out and "plan: variant llvm_ad_rgb -> llvm_ad_spectral (spectral inputs: " \
-        "blackbody 'intensity')" in out
+    assert "llvm_ad_spectral" in out and "plan: variant upgrade llvm_ad_rgb -> llvm_ad_spectral (changes the " \
+        "image: spectral inputs: blackbody 'intensity'; --no-upgrade keeps rgb)" in out
+
+
+def test_no_upgrade_keeps_rgb_and_says_so(tmp_path, capsys):
+    """A variant upgrade changes the image: --no-upgrade refuses it, and the line says what was
+    kept; a blackbody, which has no RGB form in Mitsuba, is one line instead."""
+    path = tmp_path / "spectrum.xml"
+    path.write_text('<scene version="3.0.0"><sensor type="perspective"><film type="hdrfilm">'
+                    '<integer name="width" value="8"/><integer name="height" value="8"/></film></sensor>'
+                    '<shape type="sphere"><bsdf type="diffuse"><spectrum name="reflectance" '
+                    'value="400:0.1, 700:0.9"/></bsdf></shape><emitter type="constant"/></scene>')
+    assert cli.main(["render", str(path), "-o", str(tmp_path / "b"), "--spp", "1", "--no-upgrade"]) == 0
+    out = capsys.readouterr().out
+    assert "llvm_ad_rgb" in out and "variant upgrade" not in out
+    assert "kept: rgb kept (--no-upgrade; spectral inputs: wavelength:value spectrum 'reflectance'" in out
+    assert cli.main(["render", data("blackbody"), "-o", str(tmp_path / "c"), "--no-upgrade"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == ("shadelab render: error: --no-upgrade: blackbody 'intensity' renders only in spectral "
+                   "variants; drop --no-upgrade or give the light an RGB colour")
+
+
+def test_repeated_spectral_inputs_are_counted():
+    plan = planner.decide(facts([sphere()], [POINT], source=planner.SourceFacts(
+        spectral=("wavelength:value spectrum 'reflectance'",) * 5 + ("blackbody 'radiance'",))))
+    assert "spectral inputs: wavelength:value spectrum 'reflectance' (x5); blackbody 'radiance'" in plan.variant_switch
+
+
+def test_plan_measures_the_upgrade_cost(capsys, variant, tmp_path):
+    """`shadelab plan` renders the pilot in both variants: time per spp, noise, and their
+    product, the time to the same error (not for a blackbody, which RGB cannot render)."""
+    assert cli.main(["plan", data("blackbody")]) == 0
+    assert "upgrade cost" not in capsys.readouterr().out
+    path = tmp_path / "spectrum.xml"
+    path.write_text('<scene version="3.0.0"><sensor type="perspective"><film type="hdrfilm">'
+                    '<integer name="width" value="16"/><integer name="height" value="16"/></film></sensor>'
+                    '<shape type="sphere"><point name="center" x="0" y="0" z="4"/>'
+                    '<bsdf type="diffuse"><spectrum name="reflectance" '
+                    'value="400:0.1, 700:0.9"/></bsdf></shape><emitter type="constant"/></scene>')
+    assert cli.main(["plan", str(path)]) == 0
+    out = capsys.readouterr().out
+    m = re.search(r"upgrade cost \(pilot, 16 spp\): ([\d.]+)x time per spp, ([\d.]+)x noise at equal spp: "
+                  r"([\d.]+)x the time to the same error", out)
+    assert m, out
+    time, noise, total = map(float, m.groups())
+    assert time > 0 and noise > 0 and total == pytest.approx(time * noise ** 2, rel=0.02, abs=0.01)
 
 
 def test_polariser_scene_plans_the_polarised_variant(tmp_path, variant):
@@ -408,7 +454,7 @@ def test_polariser_scene_plans_the_polarised_variant(tmp_path, variant):
                     '<shape type="sphere"><bsdf type="polarizer"/></shape><emitter type="constant"/></scene>')
     plan = planner.plan_scene(str(path)).plan
     assert plan.variant == "llvm_ad_spectral_polarized"
-    assert "variant llvm_ad_rgb -> llvm_ad_spectral_polarized" in planner.summary_suffix(plan)
+    assert "variant upgrade llvm_ad_rgb -> llvm_ad_spectral_polarized" in planner.summary_suffix(plan)
 
 
 # --- one rewrite and one scan for both scene forms ------------------------------------------
