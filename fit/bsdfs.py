@@ -18,7 +18,7 @@ import drjit as dr
 import mitsuba as mi
 import numpy as np
 
-from shadelab import scenes
+from shadelab import assets, scenes
 from shadelab.errors import ShadelabError, unwrap_plugin_error
 
 from .samples import SAMPLINGS, BRDFSamples, hemisphere_directions, unit_points
@@ -38,6 +38,7 @@ def bsdf_from_file(path: str):
         raise ShadelabError(f"{path}: no such file")
     ext = os.path.splitext(path)[1].lower()
     if ext == ".bsdf":
+        assets.check_path(path, expect="tensor")    # Mitsuba trusts its offsets: SIGSEGV
         try:
             return mi.load_dict({"type": "measured", "filename": os.path.abspath(path)})
         except RuntimeError as e:
@@ -49,6 +50,7 @@ def bsdf_from_file(path: str):
         root = ET.parse(path).getroot()
     except ET.ParseError as e:
         raise ShadelabError(f"{path}: not valid XML ({e})") from None
+    assets.check_scene(path)                        # the files it names: textures, tables
     found = [root] if root.tag == "bsdf" else [e for e in root if e.tag == "bsdf"]
     if len(found) != 1:
         raise ShadelabError(f"{path}: holds {len(found)} top-level <bsdf> elements, expected one; "

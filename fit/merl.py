@@ -14,16 +14,15 @@ import os
 import mitsuba as mi
 import numpy as np
 
+from shadelab import assets
 from shadelab.errors import ShadelabError
+# The file's layout lives in the core (the asset checks read it too); its meaning here.
+from shadelab.merlfile import COUNT, FILE_SIZE, RES_PHI_D, RES_THETA_D, RES_THETA_H, SHAPE  # noqa: F401
 
 from .bsdfs import bsdf_function
 from .samples import BRDFSamples
 
-RES_THETA_H, RES_THETA_D, RES_PHI_D = 90, 90, 180
-SHAPE = (RES_THETA_H, RES_THETA_D, RES_PHI_D)
-COUNT = RES_THETA_H * RES_THETA_D * RES_PHI_D
 SCALE = np.array([1.0 / 1500.0, 1.15 / 1500.0, 1.66 / 1500.0])
-FILE_SIZE = 3 * 4 + 3 * COUNT * 8
 
 
 # --- Rusinkiewicz half/difference coordinates --------------------------------------------
@@ -116,20 +115,18 @@ class MERL:
 
 
 def load_merl(path: str) -> MERL:
-    """Read a MERL ``.binary`` file; a wrong header or size is a clear error."""
-    if not os.path.isfile(path):
+    """Read a MERL ``.binary`` file; a wrong header or size is a clear error, found before
+    the table is read (shadelab.merlfile), as is a FIFO or a Git LFS pointer in its place."""
+    if not os.path.lexists(path):
         raise ShadelabError(f"{path}: no such file")
-    size = os.path.getsize(path)
+    try:
+        assets.check_file(path, expect="MERL")
+    except assets.CorruptAsset as e:
+        if isinstance(e, assets.LfsPointer):
+            raise assets.asset_error(path, e) from None
+        raise ShadelabError(f"{path}: {e}") from None
     with open(path, "rb") as f:
-        head = f.read(12)
-        header = np.frombuffer(head, dtype="<i4") if len(head) == 12 else np.zeros(0, dtype="<i4")
-        if header.size != 3 or tuple(header) != SHAPE:
-            found = " x ".join(str(int(v)) for v in header) if header.size == 3 else f"{size} bytes"
-            raise ShadelabError(f"{path}: MERL header gives {found}, expected 90 x 90 x 180; "
-                                "is this a MERL .binary BRDF?")
-        if size != FILE_SIZE:
-            raise ShadelabError(f"{path}: {size} bytes, a MERL file has {FILE_SIZE} "
-                                "(12-byte header + 3 x 1,458,000 float64); the file is truncated or padded")
+        f.seek(len(SHAPE) * 4)
         raw = np.frombuffer(f.read(), dtype="<f8").reshape(3, COUNT)
     values = raw.T * SCALE
     values[(raw.T < 0) | ~np.isfinite(raw.T)] = np.nan

@@ -10,17 +10,26 @@ gonioreflectometer data is usually exchanged.
 """
 from __future__ import annotations
 
+import math
 import os
-import zipfile
 import warnings
+import zipfile
+import zlib
 from dataclasses import dataclass
 
 import numpy as np
 
+from shadelab import assets
 from shadelab.errors import ShadelabError
 
 CSV_COLUMNS = ("theta_i", "phi_i", "theta_o", "phi_o", "r", "g", "b")
 SAMPLINGS = ("uniform", "stratified", "cosine")
+# The most rows a samples file may hold: the densest measured data shadelab reads, a whole
+# MERL table, has 1.46 M bins; ten million rows are 240 MB an array, read in about a second.
+MAX_SAMPLES = 10_000_000
+# Deflate expands at most 1032:1 (a 258-byte match in 2 bits, its best case): a member that
+# claims more bytes than that from its compressed size is lying about its size.
+DEFLATE_MAX_RATIO = 1032
 
 
 # --- directions -----------------------------------------------------------------------
@@ -193,27 +202,32 @@ class BRDFSamples:
         ext = os.path.splitext(path)[1].lower()
         if not os.path.isfile(path):
             raise ShadelabError(f"{path}: no such file")
+        assets.check_path(path)          # a regular file, not a Git LFS pointer
         if ext == ".npz":
             try:
-                data = np.load(path)
-            except (OSError, ValueError, zipfile.BadZipFile) as e:
-                raise ShadelabError(f"{path}: not a readable .npz archive ({e}); "
+                check_npz(path)
+                with np.load(path) as data:
+                    missing = {"wi", "wo", "value"} - set(data.files)
+                    if missing:
+                        raise ShadelabError(f"{path}: missing arrays {', '.join(sorted(missing))}; a "
+                                            "samples .npz holds wi, wo, value (and optionally weight)")
+                    arrays = [data[k] if k in data.files else None for k in ("wi", "wo", "value", "weight")]
+            except (OSError, ValueError, EOFError, zlib.error, zipfile.BadZipFile) as e:
+                raise ShadelabError(f"{path}: not a readable .npz archive ({_first_line(e)}); "
                                     "write samples with BRDFSamples.save") from None
-            with data:
-                missing = {"wi", "wo", "value"} - set(data.files)
-                if missing:
-                    raise ShadelabError(f"{path}: missing arrays {', '.join(sorted(missing))}; "
-                                        "a samples .npz holds wi, wo, value (and optionally weight)")
-                weight = data["weight"] if "weight" in data.files else None
-                return cls(data["wi"], data["wo"], data["value"], weight)
+            return cls(*arrays)
         if ext == ".csv":
             return cls._load_csv(path)
         raise ShadelabError(f"{path}: unknown samples format '{ext}'; use .npz or .csv")
 
     @classmethod
     def _load_csv(cls, path):
-        with open(path) as f:
-            header = [h.strip() for h in f.readline().lstrip("#").split(",")]
+        try:
+            with open(path, encoding="utf-8") as f:
+                header = [h.strip() for h in f.readline(4096).lstrip("#").split(",")]
+        except UnicodeDecodeError:
+            raise ShadelabError(f"{path}: not a CSV text file (binary data); give the header line "
+                                f"'{','.join(CSV_COLUMNS)}' and one sample per line") from None
         if tuple(header[:7]) != CSV_COLUMNS or header[7:] not in ([], ["weight"]):
             raise ShadelabError(f"{path}: header is '{','.join(header)}', expected "
                                 f"'{','.join(CSV_COLUMNS)}' (optionally ',weight'), angles in radians")
@@ -229,6 +243,54 @@ class BRDFSamples:
         weight = rows[:, 7] if len(header) == 8 else None
         return cls(spherical_to_dir(rows[:, 0], rows[:, 1]), spherical_to_dir(rows[:, 2], rows[:, 3]),
                    rows[:, 4:7], weight)
+
+
+def check_npz(path: str) -> None:
+    """Every array of a ``.npz`` checked against the archive before numpy allocates it:
+    numpy sizes its buffer from the member's header, so a 2 MB file declaring a (10^9, 3)
+    array would take 24 GB before failing. Each member's header shape must be at most
+    MAX_SAMPLES rows, match the member's size in the zip directory, and that size must be
+    one its compressed bytes can expand to and lie inside the file."""
+    from numpy.lib import format as npy
+    size = os.path.getsize(path)
+    try:
+        archive = zipfile.ZipFile(path)
+    except (OSError, zipfile.BadZipFile, ValueError) as e:
+        raise ShadelabError(f"{path}: not a readable .npz archive ({_first_line(e)}); "
+                            "write samples with BRDFSamples.save") from None
+    with archive:
+        for info in archive.infolist():
+            name = info.filename.removesuffix(".npy")
+            bound = {zipfile.ZIP_STORED: info.compress_size,
+                     zipfile.ZIP_DEFLATED: DEFLATE_MAX_RATIO * info.compress_size + 1024}.get(info.compress_type)
+            if bound is None:
+                raise ShadelabError(f"{path}: array '{name}' uses zip compression {info.compress_type}; "
+                                    "write samples with BRDFSamples.save (deflate)")
+            if info.file_size > bound or info.header_offset + info.compress_size > size:
+                raise ShadelabError(f"{path}: array '{name}' claims {info.file_size} bytes from "
+                                    f"{info.compress_size} compressed in a {size}-byte file; the "
+                                    "archive is truncated or corrupt")
+            try:
+                with archive.open(info) as f:
+                    version = npy.read_magic(f)
+                    shape, _, dtype = (npy.read_array_header_1_0(f) if version == (1, 0)
+                                       else npy.read_array_header_2_0(f))
+                    header = f.tell()
+            except (OSError, ValueError, EOFError, zlib.error, zipfile.BadZipFile) as e:
+                raise ShadelabError(f"{path}: array '{name}' is not a readable .npy member "
+                                    f"({_first_line(e)}); write samples with BRDFSamples.save") from None
+            declared = math.prod(shape) * dtype.itemsize
+            if dtype.hasobject or len(shape) > 2 or (shape and shape[0] > MAX_SAMPLES):
+                raise ShadelabError(f"{path}: array '{name}' is declared {shape} of {dtype}; a samples "
+                                    f"file holds at most {MAX_SAMPLES} rows of 1 or 3 numbers")
+            if header + declared != info.file_size:
+                raise ShadelabError(f"{path}: array '{name}' declares {shape} of {dtype} ({declared} "
+                                    f"bytes) but its member holds {info.file_size - header}; the "
+                                    "archive is truncated or corrupt")
+
+
+def _first_line(error) -> str:
+    return (str(error).strip().splitlines() or [type(error).__name__])[0]
 
 
 def _reasons(finite, negative, below):

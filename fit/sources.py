@@ -18,6 +18,7 @@ import os
 from dataclasses import dataclass
 from typing import Callable
 
+from shadelab import assets
 from shadelab.errors import ShadelabError
 
 from .bsdfs import bsdf_from_file, bsdf_function, sample_bsdf
@@ -48,8 +49,7 @@ def load_source(path: str, n: int = 100_000, seed: int = 0, sampling: str = "str
                             ".npz/.csv (samples) or .xml (one <bsdf>) file, or a folder of them")
     if ext not in EXTENSIONS:
         raise ShadelabError(f"{path}: unknown source type '{ext}'; give one of {', '.join(EXTENSIONS)}")
-    if not os.path.isfile(path):
-        raise ShadelabError(f"{path}: no such file")
+    assets.check_path(path)      # a regular file (a FIFO would block), not a Git LFS pointer
     if ext == ".binary":
         table = load_merl(path)
         return Source(table.samples(n, seed).within(max_theta_deg), table, name)
@@ -71,10 +71,12 @@ def find_sources(paths) -> list[str]:
                 raise ShadelabError(f"{path}: the folder holds no {'/'.join(EXTENSIONS)} file; "
                                     "give a folder of measured data or the files themselves")
             found += inside
-        elif os.path.isfile(path):
+        elif os.path.exists(path):
             found.append(path)
         else:
             raise ShadelabError(f"{path}: no such file or folder")
+    for path in found:          # a FIFO in a folder of sources would block the first read
+        assets.check_regular(path)
     return found
 
 
@@ -87,8 +89,9 @@ def content_hash(path: str) -> str:
     digest = hashlib.sha256()
     files = [path]
     if path.lower().endswith(".xml"):
-        from shadelab.assets import scene_files
-        files += scene_files(path)
+        files += assets.scene_files(path)
+    for name in files:
+        assets.check_regular(name)
     for k, name in enumerate(files):
         if k:               # a named file: its name too (the source's own name is no part of it)
             digest.update(b"\0" + os.path.basename(name).encode() + b"\0")

@@ -67,7 +67,7 @@ class MERLBSDF(mi.BSDF):
             raise ShadelabError('merl: no table given; add <string name="filename" '
                                 'value="material.binary"/> (a MERL .binary BRDF)')
         self.filename = str(mi.file_resolver().resolve(filename))
-        if not os.path.isfile(self.filename):
+        if not os.path.exists(self.filename):       # a FIFO is load_merl's to refuse
             raise ShadelabError(f"merl: filename = {filename}: no such file; give a MERL .binary "
                                 "table (a relative path is looked up next to the scene)")
         try:
