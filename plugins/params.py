@@ -233,6 +233,9 @@ def defaults(plugin_name: str) -> dict[str, object]:
 # Validation
 # ---------------------------------------------------------------------------------------
 
+FLOAT32_MAX = float(np.finfo(np.float32).max)      # 3.4028235e38
+
+
 def _fmt(value: float) -> str:
     return f"{value:g}"
 
@@ -276,14 +279,24 @@ def check_values(plugin: str, param: Param, name: str, values, what: str = "",
         if nan.any():
             raise refuse(plugin, param, name, "nan", "is not a number" + suffix)
         raise refuse(plugin, param, name, _fmt(values[np.isinf(values)][0]), "is not finite" + suffix)
+    # The plugin holds float32: 1e39 is a finite double and an infinite float32.
+    big = np.abs(values) > FLOAT32_MAX
+    if big.any():
+        raise refuse(plugin, param, name, _fmt(values[big][0]), "overflows float32 (max 3.4e38)" + suffix)
     slack = tolerance * max(1.0, abs(param.high or 0.0), abs(param.low or 0.0))
+    # Compared as float32 on both sides, as the plugin will hold value and bound: 1e-50 is 0
+    # there, outside (0, 90], while 0.1 stays inside [0, 0.1].
     lo, hi = values.min(), values.max()
+    lo32, hi32 = float(np.float32(lo)), float(np.float32(hi))
     problem = (f"is outside {param.range_text()}" if None not in (param.low, param.high) else
                "is negative" if param.low == 0 and not param.low_open else
                f"is not {param.range_text()}")
-    if param.low is not None and (lo <= param.low if param.low_open else lo < param.low - slack):
-        raise refuse(plugin, param, name, _fmt(lo), problem + suffix)
-    if param.high is not None and hi > param.high + slack:
+    low = None if param.low is None else float(np.float32(param.low))
+    high = None if param.high is None else float(np.float32(param.high))
+    if low is not None and (lo32 <= low if param.low_open else lo32 < low - slack):
+        raise refuse(plugin, param, name, _fmt(lo) + ("" if _fmt(lo32) == _fmt(lo) else f" ({lo32:g} as float32)"),
+                     problem + suffix)
+    if high is not None and hi32 > high + slack:
         raise refuse(plugin, param, name, _fmt(hi), problem + suffix)
 
 
