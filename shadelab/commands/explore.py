@@ -39,19 +39,24 @@ def run(args) -> int:
         raise ShadelabError(f"--port {args.port} is outside 0-65535")
     if not is_loopback(args.host):
         print(f"shadelab explore: warning: listening on {args.host}, not only this machine: anyone "
-              "who can reach it can use the explorer (its uploads are parsed, never executed)",
+              "who can reach it can use the explorer (its uploads are parsed, never executed; it "
+              "has no authentication: put a proxy with one in front)",
               file=sys.stderr)
     import uvicorn
     from ..explore.app import create_app
 
-    app = create_app(args.sources, variant=args.variant)    # a bad source stops it here
     try:
         sock = socket.create_server((args.host, args.port))
     except OSError as e:
-        app.state.explorer.close()
         raise ShadelabError(f"cannot listen on {args.host}:{args.port} ({e.strerror}); "
                             "choose another --port, or 0 for a free one") from None
     port = sock.getsockname()[1]
+    try:
+        # The app answers only requests addressed to this host and port (DNS rebinding).
+        app = create_app(args.sources, variant=args.variant, host=args.host, port=port)
+    except BaseException:
+        sock.close()                    # a bad source stops it here
+        raise
     shown = f"[{args.host}]" if ":" in args.host else args.host
     url = f"http://{'127.0.0.1' if args.host in ('0.0.0.0', '::') else shown}:{port}/"
     print(f"shadelab explore: serving {url} (Ctrl-C stops it)", file=sys.stderr)

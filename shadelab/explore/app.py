@@ -12,8 +12,13 @@
     GET  /api/lights/spot?exponent=&cutoff_deg=&beam_width_deg=  cosspot and Mitsuba's spot
     GET  /api/lights/ies, GET /api/lights/ies/{name}, POST /api/lights/ies?filename=NAME
 
-Bad requests get a 4xx status and ``{"error": "one line"}``. Bodies are limited to 1 MB
-(uploads to 50 MB) before they are read; uploads are parsed by the project's readers only.
+Bad requests get a 4xx status and ``{"error": "one line"}``. Before a request reaches the
+API, guard.py checks its Host (the explorer's own address only), its Origin (its own page
+only, for a POST), its content type (JSON, or octet-stream for an upload) and its length
+(1 MB, uploads 50 MB). Uploads (uploads.py) are parsed by the project's readers only, at
+most 16 files / 200 MB per server, and an uploaded XML may name only files uploaded with it.
+Work is bounded: lobes as ``shadelab fit`` (MAX_LOBES), directions, samples and pixels by
+the limits below; a request whose client left is dropped from the queue.
 
 Mitsuba and Dr.Jit are not safe for building scenes from several threads at once, so every
 call into them runs on one worker thread (worker.py): requests from any number of clients
@@ -24,14 +29,13 @@ from __future__ import annotations
 
 import asyncio
 import os
-import re
-import shutil
-import tempfile
 from contextlib import asynccontextmanager
 from typing import Any, Literal
 
 from shadelab.errors import ShadelabError
 
+from .guard import Address, Guard
+from .uploads import UploadRefused, Uploads, plain_name
 from .worker import BACKGROUND, NORMAL, URGENT, Worker
 
 STATIC = os.path.join(os.path.dirname(os.path.abspath(__file__)), "static")
@@ -39,6 +43,12 @@ BODY_LIMIT = 1 << 20          # 1 MB for JSON requests
 UPLOAD_LIMIT = 50 << 20       # 50 MB for uploaded sources and IES files
 UPLOAD_PATHS = ("/api/sources", "/api/lights/ies")
 SOURCE_EXTENSIONS = (".binary", ".bsdf", ".json", ".xml")
+MAX_ALBEDO_SAMPLES = 1 << 21  # n_theta x spp of one albedo curve (the page asks 31 x 1024)
+DISCONNECT_POLL_S = 0.2       # how often a queued request checks that its client is still there
+
+
+class ClientLeft(Exception):
+    """The client of a request closed its connection before the result was ready."""
 
 
 def plotly_js() -> str:
@@ -60,7 +70,7 @@ class Explorer:
 
     def __init__(self, sources=(), variant: str | None = None):
         self.worker = Worker()
-        self.upload_dir = tempfile.mkdtemp(prefix="shadelab-explore-")
+        self.uploads = Uploads()
         self.materials: dict = {}
         try:
             self.variant = self.worker.submit(self._start, variant, list(sources)).result()
@@ -101,9 +111,24 @@ class Explorer:
         self.materials[name] = material
         return material
 
-    async def run(self, fn, *args, priority: int = NORMAL):
-        """``fn(*args)`` on the Mitsuba thread, awaited without blocking the event loop."""
-        return await asyncio.wrap_future(self.worker.submit(fn, *args, priority=priority))
+    async def run(self, fn, *args, priority: int = NORMAL, request=None):
+        """``fn(*args)`` on the Mitsuba thread, awaited without blocking the event loop.
+
+        With ``request``: while the call waits, its client is checked; one that left cancels
+        it (a queued call never runs; one under way finishes) and ClientLeft is raised.
+        """
+        future = self.worker.submit(fn, *args, priority=priority)
+        waiting = asyncio.wrap_future(future)
+        if request is None:
+            return await waiting
+        while True:
+            done, _ = await asyncio.wait({waiting}, timeout=DISCONNECT_POLL_S)
+            if done:
+                return waiting.result()
+            if await request.is_disconnected():
+                future.cancel()
+                waiting.cancel()
+                raise ClientLeft()
 
     def material(self, name):
         if name not in self.materials:
@@ -124,7 +149,7 @@ class Explorer:
 
     def close(self):
         self.worker.shutdown()
-        shutil.rmtree(self.upload_dir, ignore_errors=True)
+        self.uploads.close()
         # Release the loaded plugins and scenes: while they live, their variables are in
         # Mitsuba's registry, and a dr.freeze recording later in the process (fit_image's
         # Adam step) refuses variables it did not see created.
@@ -175,8 +200,9 @@ class Shading(Material):
     spp: int = Field(4, ge=1, le=64)
 
 
-def create_app(sources=(), variant: str | None = None):
-    """The FastAPI app serving the page and the API, with ``sources`` as extra materials."""
+def create_app(sources=(), variant: str | None = None, host: str = "127.0.0.1", port: int = 8765):
+    """The FastAPI app serving the page and the API, with ``sources`` as extra materials, for
+    the address ``host``:``port`` it is served at (the only Host and origin it answers)."""
     import numpy as np
     from fastapi import FastAPI
     from fastapi.exceptions import RequestValidationError
@@ -193,14 +219,26 @@ def create_app(sources=(), variant: str | None = None):
 
     app = FastAPI(title="shadelab explore", lifespan=lifespan, docs_url=None, redoc_url=None)
     app.state.explorer = explorer
+    app.add_middleware(Guard, address=Address(host, port), upload_paths=UPLOAD_PATHS,
+                       body_limit=BODY_LIMIT, upload_limit=UPLOAD_LIMIT)
 
     # -- errors: one line of JSON, a 4xx for anything the request got wrong --------------
     def error(status, message):
-        return JSONResponse({"error": _one_line(message)}, status_code=status)
+        # A reader names the server's copy of an upload; the user knows the file by its name.
+        return JSONResponse({"error": _one_line(explorer.uploads.scrub(str(message)))},
+                            status_code=status)
 
     @app.exception_handler(ShadelabError)
     async def _bad_input(request, e):
         return error(400, str(e))
+
+    @app.exception_handler(UploadRefused)
+    async def _too_much(request, e):
+        return error(413, str(e))
+
+    @app.exception_handler(ClientLeft)
+    async def _gone(request, e):
+        return error(499, "the client closed the connection before the result was ready")
 
     @app.exception_handler(LookupError)
     async def _unknown(request, e):
@@ -220,24 +258,12 @@ def create_app(sources=(), variant: str | None = None):
     async def _internal(request, e):
         return error(500, f"internal error: {type(e).__name__}: {e}")
 
-    # -- body limits, before the body is read ----------------------------------------------
-    @app.middleware("http")
-    async def _limit_body(request: Request, call_next):
-        limit = UPLOAD_LIMIT if request.url.path.startswith(UPLOAD_PATHS) else BODY_LIMIT
-        length = request.headers.get("content-length")
-        if length is not None and (not length.isdigit() or int(length) > limit):
-            return error(413, f"request body of {length} bytes exceeds the limit of {limit} bytes")
-        if length is None and request.method == "POST" and limit == BODY_LIMIT:
-            # JSON bodies are parsed whole: without a length the limit could not hold.
-            return error(411, "a JSON request needs a Content-Length header")
-        return await call_next(request)
-
     async def read_limited(request: Request, limit: int) -> bytes:
         chunks, size = [], 0
         async for chunk in request.stream():
             size += len(chunk)
             if size > limit:
-                raise HTTPException(413, f"request body exceeds the limit of {limit} bytes")
+                raise UploadRefused(f"request body exceeds the limit of {limit} bytes")
             chunks.append(chunk)
         return b"".join(chunks)
 
@@ -268,96 +294,95 @@ def create_app(sources=(), variant: str | None = None):
                 "variant": explorer.variant}
 
     @app.post("/api/slice")
-    async def slice_(req: Slice):
+    async def slice_(req: Slice, request: Request):
         def work():
             _, bsdf, _ = explorer.bsdf(req.model, req.params)
             theta_o, f = models.incidence_slice(models.brdf_function(bsdf), req.theta_i_deg, req.n)
             return {"model": req.model, "theta_i_deg": req.theta_i_deg, "theta_o_deg": theta_o.tolist(),
                     "f": np.nan_to_num(f).tolist()}
-        return await explorer.run(work, priority=URGENT)
+        return await explorer.run(work, priority=URGENT, request=request)
 
     @app.post("/api/lobe")
-    async def lobe(req: Lobe):
+    async def lobe(req: Lobe, request: Request):
         def work():
             _, bsdf, _ = explorer.bsdf(req.model, req.params)
             (x, y, z), r = models.lobe_surface(models.brdf_function(bsdf), req.theta_i_deg,
                                                req.n_theta, req.n_phi)
             return {"x": x.tolist(), "y": y.tolist(), "z": z.tolist(), "r": r.tolist()}
-        return await explorer.run(work)
+        return await explorer.run(work, request=request)
 
     @app.post("/api/albedo")
-    async def albedo(req: Albedo):
+    async def albedo(req: Albedo, request: Request):
+        if req.n_theta * req.spp > MAX_ALBEDO_SAMPLES:
+            raise ShadelabError(f"n_theta x spp = {req.n_theta * req.spp} is over the limit of "
+                                f"{MAX_ALBEDO_SAMPLES} samples; ask for fewer angles or samples")
+
         def work():
             _, bsdf, _ = explorer.bsdf(req.model, req.params)
             theta_i, rho = models.directional_albedo(bsdf, req.n_theta, req.spp)
             return {"theta_i_deg": theta_i.tolist(), "albedo": rho.tolist()}
-        return await explorer.run(work, priority=BACKGROUND)
+        return await explorer.run(work, priority=BACKGROUND, request=request)
 
     @app.post("/api/sphere")
-    async def sphere(req: Sphere):
+    async def sphere(req: Sphere, request: Request):
+        render.check_image_args(req.width, req.spp)      # before it queues
+
         def work():
             bsdf = explorer.renderable(req.model, req.params)
             return render.sphere_image(explorer.scenes, bsdf, req.light, req.width, req.spp, req.seed)
         # The fast first image is what a user waits for; a refined one may wait its turn.
         fast = req.spp <= render.FAST_SPP
-        return png_response(await explorer.run(work, priority=URGENT if fast else BACKGROUND))
+        return png_response(await explorer.run(work, priority=URGENT if fast else BACKGROUND,
+                                               request=request))
 
     @app.post("/api/difference")
-    async def difference(req: Difference):
+    async def difference(req: Difference, request: Request):
+        render.check_image_args(req.width, req.spp)      # each of the two images
+
         def work():
             return render.difference(*(
                 render.sphere_image(explorer.scenes, explorer.renderable(side.model, side.params),
                                     req.light, req.width, req.spp) for side in (req.a, req.b)))
-        image, peak = await explorer.run(work)
+        image, peak = await explorer.run(work, request=request)
         return png_response(image, **{"X-Difference-Peak": f"{peak:.6g}"})
 
     @app.post("/api/shading")
-    async def shading(req: Shading):
+    async def shading(req: Shading, request: Request):
+        render.check_image_args(req.width, req.spp)
+
         def work():
             bsdf = explorer.renderable(req.model, req.params)
             return render.tessellated_image(explorer.scenes, bsdf, req.n, req.shading, req.width, req.spp)
-        return png_response(await explorer.run(work))
+        return png_response(await explorer.run(work, request=request))
 
     @app.post("/api/export")
-    async def export(req: Material):
+    async def export(req: Material, request: Request):
         def work():
             material = explorer.material(req.model)
             return {"model": req.model, "xml": models.to_xml(material, models.check_values(material, req.params))}
-        return await explorer.run(work)
-
-    def upload_name(filename, extensions):
-        base = os.path.basename(filename or "")
-        stem, ext = os.path.splitext(base)
-        if ext.lower() not in extensions or not re.fullmatch(r"[\w .()+-]{1,100}", stem):
-            raise ShadelabError(f"filename '{base[:60]}': give a plain name ending in "
-                                f"{', '.join(extensions)}")
-        return stem, ext.lower()
+        return await explorer.run(work, request=request)
 
     @app.post("/api/sources")
     async def add_source(request: Request, filename: str):
-        stem, ext = upload_name(filename, SOURCE_EXTENSIONS)
-        data = await read_limited(request, UPLOAD_LIMIT)
-        folder = tempfile.mkdtemp(dir=explorer.upload_dir)
-        path = os.path.join(folder, stem + ext)
-        with open(path, "wb") as f:
-            f.write(data)
+        stem, ext = plain_name(filename, SOURCE_EXTENSIONS)
+        async with explorer.uploads.receive(request.stream(), stem, ext, UPLOAD_LIMIT) as path:
+            name = os.path.basename(path)           # the user's name, numbered if taken
 
-        def work():
-            try:
-                material = models.load_source(path, display=stem)
-            except ShadelabError as e:
-                # The reader names the temporary path; the user knows the file by its name.
-                raise ShadelabError(str(e).replace(path, stem + ext)) from None
-            return explorer.add(material).describe()
-        return await explorer.run(work)
+            def work():
+                if ext == ".xml":
+                    explorer.uploads.check_references(path)     # before anything opens them
+                material = models.load_source(path, display=os.path.splitext(name)[0], exported=name)
+                return explorer.add(material).describe()
+            return await explorer.run(work, request=request)
 
     @app.get("/api/lights/spot")
-    async def spot(exponent: float = 8.0, cutoff_deg: float = 30.0, beam_width_deg: float | None = None):
+    async def spot(request: Request, exponent: float = 8.0, cutoff_deg: float = 30.0,
+                   beam_width_deg: float | None = None):
         def work():
             alpha, cos_n, mi_spot, beam = render.spot_profiles(exponent, cutoff_deg, beam_width_deg)
             return {"alpha_deg": alpha.tolist(), "cosspot": cos_n.tolist(), "spot": mi_spot.tolist(),
                     "exponent": exponent, "cutoff_deg": cutoff_deg, "beam_width_deg": beam}
-        return await explorer.run(work)
+        return await explorer.run(work, request=request)
 
     @app.get("/api/lights/ies")
     async def ies_list():
@@ -372,8 +397,8 @@ def create_app(sources=(), variant: str | None = None):
 
     @app.post("/api/lights/ies")
     async def ies_upload(request: Request, filename: str):
-        stem, ext = upload_name(filename, (".ies",))
-        data = await read_limited(request, UPLOAD_LIMIT)
+        stem, ext = plain_name(filename, (".ies",))
+        data = await read_limited(request, UPLOAD_LIMIT)     # parsed, not kept
         return await asyncio.to_thread(render.ies_polar, data.decode("latin-1"), stem + ext)
 
     return app

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 from collections import OrderedDict
 from dataclasses import dataclass, field
 
@@ -171,16 +172,19 @@ def analytic_materials() -> list[Material]:
     return out
 
 
-def load_source(path: str, display: str | None = None) -> Material:
+def load_source(path: str, display: str | None = None, exported: str | None = None) -> Material:
     """A measured ("measured: name") or fitted ("fitted: name") material from a file.
 
     .binary: MERL (the ``merl`` plugin); .bsdf: RGL through Mitsuba's ``measured``; .xml: one
     <bsdf> (shadelab.fit.sources); .json: a shadelab fit (FitResult), the fitted plugin with
-    the fitted values as its starting point. ``display`` names it (default: the file stem).
+    the fitted values as its starting point, at most MAX_LOBES lobes (as ``shadelab fit``).
+    ``display`` names it (default: the file stem); ``exported`` is the file name an exported
+    ``<bsdf>`` gives a measured table (default: the absolute path; an upload gives the name
+    the user knows, never the server's copy).
     """
 
     try:
-        return _load_source(path, display)
+        return _load_source(path, display, exported or os.path.abspath(path))
     except ShadelabError:
         raise
     except (ValueError, OSError, RuntimeError, KeyError, TypeError) as e:
@@ -188,18 +192,17 @@ def load_source(path: str, display: str | None = None) -> Material:
         raise ShadelabError(f"{path}: cannot be read ({type(e).__name__}: {e})") from None
 
 
-def _load_source(path, display):
+def _load_source(path, display, exported):
     from shadelab.fit import FitResult
     from shadelab.fit.sources import bsdf_from_file
 
     ext = os.path.splitext(path)[1].lower()
     stem = display or os.path.splitext(os.path.basename(path))[0]
-    if ext == ".binary":
-        xml = f'<bsdf type="merl">\n    <string name="filename" value="{xml_attr(os.path.abspath(path))}"/>\n</bsdf>\n'
-        return Material(f"measured: {stem}", None, fixed=load({"type": "merl", "filename": path}),
-                        source=path, xml=xml)
-    if ext == ".bsdf":
-        return Material(f"measured: {stem}", None, fixed=bsdf_from_file(path), source=path)
+    if ext in (".binary", ".bsdf"):
+        plugin = "merl" if ext == ".binary" else "measured"
+        xml = f'<bsdf type="{plugin}">\n    <string name="filename" value="{xml_attr(exported)}"/>\n</bsdf>\n'
+        fixed = load({"type": "merl", "filename": path}) if ext == ".binary" else bsdf_from_file(path)
+        return Material(f"measured: {stem}", None, fixed=fixed, source=path, xml=xml)
     if ext == ".xml":
         bsdf = bsdf_from_file(path)
         with open(path, encoding="utf-8", errors="replace") as f:
@@ -212,6 +215,7 @@ def _load_source(path, display):
         except (ValueError, TypeError) as e:
             raise ShadelabError(f"{path}: not a shadelab fit JSON ({e}); give the file "
                                 "`shadelab fit --json` wrote") from None
+        check_lobes(fit.params, path)
         params = expand(plugin_declarations(fit.model))
         defaults = {p.name: p.default for p in params}
         for name, value in fit.params.items():
@@ -225,6 +229,23 @@ def _load_source(path, display):
         return Material(f"fitted: {stem}", fit.model, tuple(params + extra), defaults, source=path)
     raise ShadelabError(f"{path}: unknown source type '{ext}'; give a .bsdf (RGL), .binary "
                         "(MERL), .json (shadelab fit) or .xml (one <bsdf>)")
+
+
+def check_lobes(params: dict, path: str) -> None:
+    """Refuse a fit with more lobes than ``shadelab fit`` makes: every lobe is traced into
+    each kernel, and 2000 of them kept the worker busy for minutes."""
+    from shadelab.batch import MAX_LOBES
+    if not isinstance(params, dict):
+        raise ShadelabError(f"{path}: the fit's params are not an object {{name: value}}; give "
+                            "the file `shadelab fit --json` wrote")
+    lobes = {m.group(1) for name in params if (m := _LOBE_INDEX.match(str(name)))}
+    if len(lobes) > MAX_LOBES:
+        raise ShadelabError(f"{path}: the fit has {len(lobes)} lobes, more than the {MAX_LOBES} "
+                            "that shadelab fit makes; refit it with --lobes 1 to "
+                            f"{MAX_LOBES}")
+
+
+_LOBE_INDEX = re.compile(r"lobe(\d+)_")
 
 
 def _template(plugin, name):
@@ -283,10 +304,7 @@ def plugin_dict(material: Material, values: dict) -> dict:
 def to_xml(material: Material, values: dict) -> str:
     """The current material as a Mitsuba ``<bsdf>`` snippet that loads with the values set."""
     if material.plugin is None:
-        if material.xml is not None:
-            return material.xml
-        return (f'<bsdf type="measured">\n    <string name="filename" '
-                f'value="{xml_attr(os.path.abspath(material.source))}"/>\n</bsdf>\n')
+        return material.xml
     return bsdf_xml(material.plugin, {p.name: values[p.name] for p in material.controls})
 
 

@@ -21,6 +21,9 @@ LIGHTS = ("point", "directional", "studio")
 SHADINGS = ("flat", "gouraud", "pixel")
 MAX_WIDTH = 1024
 MAX_SPP = 1024
+# width^2 x spp of one image: 512^2 x 64 took 2.5 s (1024^2 x 16: 6 s) on 2 shared cores,
+# where width and spp at their maxima would take minutes. The page asks at most 256^2 x 64.
+MAX_IMAGE_SAMPLES = 1 << 24
 FAST_SPP = 8          # a sphere at most this many spp is a first, fast image: served first
 
 # Camera on -y looking at the unit sphere, up +z (the probe's up); the key light up, right and
@@ -56,6 +59,9 @@ def check_image_args(width: int, spp: int) -> None:
         raise ShadelabError(f"width {width} is outside [8, {MAX_WIDTH}]")
     if not 1 <= int(spp) <= MAX_SPP:
         raise ShadelabError(f"spp {spp} is outside [1, {MAX_SPP}]")
+    if int(width) ** 2 * int(spp) > MAX_IMAGE_SAMPLES:
+        raise ShadelabError(f"width^2 x spp = {int(width) ** 2 * int(spp)} is over the limit of "
+                            f"{MAX_IMAGE_SAMPLES} samples per image; ask for a smaller width or fewer spp")
 
 
 class SceneCache:

@@ -32,13 +32,18 @@ class Worker:
         self._queue.put((priority, next(self._order), fn, args, future))
         return future
 
+    def queued(self) -> list[Future]:
+        """The futures of the calls waiting for their turn (a cancelled one is skipped)."""
+        with self._queue.mutex:
+            return [item[4] for item in self._queue.queue if item[2] is not None]
+
     def _loop(self):
         while True:
             _, _, fn, args, future = self._queue.get()
             if fn is None:
                 return
             if not future.set_running_or_notify_cancel():
-                continue
+                continue        # cancelled while queued: its client left (app.Explorer.run)
             try:
                 future.set_result(fn(*args))
             except BaseException as e:      # handed to the request that asked

@@ -236,7 +236,8 @@ def test_render_matches_diffuse_within_noise(tables):
 def test_explorer_renders_the_sphere_of_a_merl_material(tables):
     from fastapi.testclient import TestClient
     from shadelab.explore.app import create_app
-    with TestClient(create_app([tables["diffuse"]]), raise_server_exceptions=False) as client:
+    with TestClient(create_app([tables["diffuse"]]), base_url="http://127.0.0.1:8765",
+                    raise_server_exceptions=False) as client:
         models = {m["name"]: m for m in client.get("/api/models").json()["models"]}
         assert "merl" not in models                          # needs a file: a source, not a model
         entry = models["measured: diffuse"]

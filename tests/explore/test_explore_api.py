@@ -25,13 +25,16 @@ FITTED = "fitted: rgl_golden_yellow_lafortune2"
 # Measured-data plugins (merl) need a file: they come as sources, not as models.
 SHADELAB_MODELS = [n for n in plugins.registered("bsdfs") if n not in MEASURED]
 ANALYTIC = SHADELAB_MODELS + ["principled"]
+BASE_URL = "http://127.0.0.1:8765"          # create_app's default address
+OCTET = {"content-type": "application/octet-stream"}     # what the page sends with an upload
 
 
 @pytest.fixture(scope="module")
 def client():
     from fastapi.testclient import TestClient
     from shadelab.explore.app import create_app
-    with TestClient(create_app([FIT_JSON]), raise_server_exceptions=False) as c:
+    # The app answers only its own address (DNS rebinding): the client names it.
+    with TestClient(create_app([FIT_JSON]), base_url=BASE_URL, raise_server_exceptions=False) as c:
         yield c
     gc.collect()    # the closed explorer's plugins and scenes, before the next module's tests
 
@@ -278,7 +281,7 @@ def test_json_body_without_a_length_is_refused(client):
 
 
 def test_upload_over_fifty_megabytes_is_refused(client):
-    r = client.post("/api/sources?filename=big.binary", content=b"\0" * ((50 << 20) + 1))
+    r = client.post("/api/sources?filename=big.binary", content=b"\0" * ((50 << 20) + 1), headers=OCTET)
     assert r.status_code == 413
 
 
@@ -296,7 +299,7 @@ def test_upload_over_fifty_megabytes_is_refused(client):
     ("../escape.json", b"{}"),
 ])
 def test_bad_uploads_get_one_line_errors(client, filename, content):
-    r = client.post(f"/api/sources?filename={filename}", content=content)
+    r = client.post(f"/api/sources?filename={filename}", content=content, headers=OCTET)
     assert r.status_code == 400, r.text
     assert "\n" not in r.json()["error"]
     assert "/tmp/" not in r.json()["error"]        # names the user's file, not the server's copy
@@ -309,7 +312,7 @@ def test_bad_uploads_get_one_line_errors(client, filename, content):
 
 def test_uploaded_fit_becomes_a_fitted_material(client):
     with open(FIT_JSON, "rb") as f:
-        r = client.post("/api/sources?filename=golden.json", content=f.read())
+        r = client.post("/api/sources?filename=golden.json", content=f.read(), headers=OCTET)
     assert r.status_code == 200 and r.json()["name"] == "fitted: golden"
     assert "fitted: golden" in {m["name"] for m in client.get("/api/models").json()["models"]}
 
@@ -319,7 +322,7 @@ def test_uploaded_merl_table_is_measured_and_its_slice_is_the_lookup(client, tmp
     path = tmp_path / "red_phong.binary"
     write_merl(str(path), {"type": "phong", "diffuse_reflectance": {"type": "rgb", "value": [0.6, 0.1, 0.1]}})
     with open(path, "rb") as f:
-        entry = client.post("/api/sources?filename=red_phong.binary", content=f.read()).json()
+        entry = client.post("/api/sources?filename=red_phong.binary", content=f.read(), headers=OCTET).json()
     assert entry["name"] == "measured: red_phong" and entry["params"] == [] and entry["renders"]
     r = client.post("/api/slice", json={"model": entry["name"], "theta_i_deg": 30.0, "n": 64}).json()
     theta_o = np.radians(r["theta_o_deg"])
@@ -335,7 +338,7 @@ def test_rgl_measured_material_loads_and_exports(client):
     from conftest import shared_path
     path = shared_path("rgl", "paper_white_rgb.bsdf")     # skips the test when it is absent
     with open(path, "rb") as f:
-        entry = client.post("/api/sources?filename=paper_white_rgb.bsdf", content=f.read()).json()
+        entry = client.post("/api/sources?filename=paper_white_rgb.bsdf", content=f.read(), headers=OCTET).json()
     assert entry["renders"]
     r = client.post("/api/slice", json={"model": entry["name"], "theta_i_deg": 20.0, "n": 32}).json()
     assert np.all(np.isfinite(r["f"])) and np.max(r["f"]) > 0.05
@@ -367,7 +370,7 @@ def test_ies_polar_data_is_the_parsers_table(client):
 
 def test_uploaded_ies_file_is_parsed(client):
     with open(os.path.join(REPO, "scenes", "ies", "batwing_quadrant.ies"), "rb") as f:
-        r = client.post("/api/lights/ies?filename=mine.ies", content=f.read())
+        r = client.post("/api/lights/ies?filename=mine.ies", content=f.read(), headers=OCTET)
     assert r.status_code == 200 and r.json()["symmetry"] == "quadrant"
 
 

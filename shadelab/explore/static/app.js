@@ -11,7 +11,7 @@ const state = { models: {}, order: [], tab: "material" };
 // --- requests ----------------------------------------------------------------------------
 async function api(path, body, raw) {
   const init = body === undefined ? {} :
-    raw ? { method: "POST", body } :
+    raw ? { method: "POST", headers: { "Content-Type": "application/octet-stream" }, body } :
     { method: "POST", headers: { "Content-Type": "application/json" }, body: JSON.stringify(body) };
   const response = await fetch(path, init);
   if (!response.ok) {
