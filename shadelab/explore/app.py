@@ -15,8 +15,9 @@
 Bad requests get a 4xx status and ``{"error": "one line"}``. Before a request reaches the
 API, guard.py checks its Host (the explorer's own address only), its Origin (its own page
 only, for a POST), its content type (JSON, or octet-stream for an upload) and its length
-(1 MB, uploads 50 MB). Uploads (uploads.py) are parsed by the project's readers only, at
-most 16 files / 200 MB per server, and an uploaded XML may name only files uploaded with it.
+(1 MB, uploads 50 MB, IES files 2 MB). Uploads (uploads.py) are parsed by the project's
+readers only, at most 16 files / 200 MB per server, and an uploaded XML may name only files
+uploaded before it.
 Work is bounded: lobes as ``shadelab fit`` (MAX_LOBES), directions, samples and pixels by
 the limits below; a request whose client left is dropped from the queue.
 
@@ -40,8 +41,11 @@ from .worker import BACKGROUND, NORMAL, URGENT, Worker
 
 STATIC = os.path.join(os.path.dirname(os.path.abspath(__file__)), "static")
 BODY_LIMIT = 1 << 20          # 1 MB for JSON requests
-UPLOAD_LIMIT = 50 << 20       # 50 MB for uploaded sources and IES files
-UPLOAD_PATHS = ("/api/sources", "/api/lights/ies")
+UPLOAD_LIMIT = 50 << 20       # 50 MB for an uploaded source (a MERL table is 33.5 MB)
+# An IES file: the largest of the 18 real ones in ../shared/data/ies is 199 KB, and parsing
+# grows with the text (a 17 MB one took 8 s to refuse).
+IES_LIMIT = 2 << 20
+UPLOAD_LIMITS = {"/api/sources": UPLOAD_LIMIT, "/api/lights/ies": IES_LIMIT}
 SOURCE_EXTENSIONS = (".binary", ".bsdf", ".json", ".xml")
 MAX_ALBEDO_SAMPLES = 1 << 21  # n_theta x spp of one albedo curve (the page asks 31 x 1024)
 DISCONNECT_POLL_S = 0.2       # how often a queued request checks that its client is still there
@@ -219,8 +223,8 @@ def create_app(sources=(), variant: str | None = None, host: str = "127.0.0.1", 
 
     app = FastAPI(title="shadelab explore", lifespan=lifespan, docs_url=None, redoc_url=None)
     app.state.explorer = explorer
-    app.add_middleware(Guard, address=Address(host, port), upload_paths=UPLOAD_PATHS,
-                       body_limit=BODY_LIMIT, upload_limit=UPLOAD_LIMIT)
+    app.add_middleware(Guard, address=Address(host, port), upload_limits=UPLOAD_LIMITS,
+                       body_limit=BODY_LIMIT)
 
     # -- errors: one line of JSON, a 4xx for anything the request got wrong --------------
     def error(status, message):
@@ -398,7 +402,7 @@ def create_app(sources=(), variant: str | None = None, host: str = "127.0.0.1", 
     @app.post("/api/lights/ies")
     async def ies_upload(request: Request, filename: str):
         stem, ext = plain_name(filename, (".ies",))
-        data = await read_limited(request, UPLOAD_LIMIT)     # parsed, not kept
+        data = await read_limited(request, IES_LIMIT)        # parsed, not kept
         return await asyncio.to_thread(render.ies_polar, data.decode("latin-1"), stem + ext)
 
     return app

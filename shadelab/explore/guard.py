@@ -78,16 +78,15 @@ class Address:
 class Guard:
     """ASGI middleware applying the checks above to every HTTP request.
 
-    ``upload_paths`` take octet-stream bodies up to ``upload_limit`` bytes; every other POST
-    is JSON of at most ``body_limit`` bytes with a Content-Length.
+    ``upload_limits`` maps the upload paths to their limits in bytes (octet-stream bodies);
+    every other POST is JSON of at most ``body_limit`` bytes with a Content-Length.
     """
 
-    def __init__(self, app, address: Address, upload_paths: tuple, body_limit: int, upload_limit: int):
+    def __init__(self, app, address: Address, upload_limits: dict, body_limit: int):
         self.app = app
         self.address = address
-        self.upload_paths = upload_paths
+        self.upload_limits = upload_limits
         self.body_limit = body_limit
-        self.upload_limit = upload_limit
 
     async def __call__(self, scope, receive, send):
         if scope["type"] != "http":             # the lifespan; the app has no websockets
@@ -110,17 +109,18 @@ class Guard:
         if origin is not None and not self.address.allows_origin(origin):
             return 403, (f"a {method} from the page at '{origin[:80]}' is refused: the explorer "
                          f"takes changes only from its own page, {self.address.url}")
-        upload = path.startswith(self.upload_paths)
-        wanted = UPLOAD_TYPE if upload else JSON_TYPE
+        upload = next((limit for prefix, limit in self.upload_limits.items()
+                       if path.startswith(prefix)), None)
+        wanted = JSON_TYPE if upload is None else UPLOAD_TYPE
         given = headers.get("content-type", "").split(";")[0].strip().lower()
         if given != wanted:
             return 415, (f"Content-Type '{given[:60] or 'none'}' is not accepted by {path[:80]}: "
                          f"send the body as {wanted}")
-        limit = self.upload_limit if upload else self.body_limit
+        limit = self.body_limit if upload is None else upload
         length = headers.get("content-length")
         if length is not None and (not length.isdigit() or int(length) > limit):
             return 413, f"request body of {length[:20]} bytes exceeds the limit of {limit} bytes"
-        if length is None and not upload:
+        if length is None and upload is None:
             # JSON bodies are parsed whole: without a length the limit could not hold.
             return 411, "a JSON request needs a Content-Length header"
         return None

@@ -250,6 +250,18 @@ def test_input_sized_work_is_bounded(server, path, body):
     assert time.perf_counter() - start < 2
 
 
+def test_an_ies_file_beyond_the_real_ones_size_is_refused_before_it_is_read(server):
+    from shadelab.explore.app import IES_LIMIT
+    with open(os.path.join(REPO, "scenes", "ies", "batwing_quadrant.ies"), "rb") as f:
+        real = f.read()
+    padded = real + b" 0" * (IES_LIMIT // 2)
+    r = server.post("/api/lights/ies?filename=padded.ies", content=padded, headers=OCTET)
+    assert f"limit of {IES_LIMIT} bytes" in one_line_error(r, 413)
+    chunked = server.post("/api/lights/ies?filename=padded.ies", headers=OCTET,
+                          content=iter([padded[k:k + 65536] for k in range(0, len(padded), 65536)]))
+    assert f"limit of {IES_LIMIT} bytes" in one_line_error(chunked, 413)
+
+
 def test_a_request_whose_client_left_never_runs(server, monkeypatch):
     from shadelab.explore import models
     ran = []
