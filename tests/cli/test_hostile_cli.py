@@ -264,6 +264,129 @@ CASES += [
 ]
 
 
+# -- measured data and assets by content (issue 22): a real RGL file, broken ---------------
+
+LFS_TEXT = b"version https://git-lfs.github.com/spec/v1\noid sha256:" + b"0" * 64 + b"\nsize 658928\n"
+MEASURED_XML = ('<scene version="3.0.0">' + SENSOR + '<shape type="sphere"><bsdf type="measured" id="m">'
+                '<string name="filename" value="{asset}"/></bsdf></shape><emitter type="constant"/></scene>')
+
+
+def _rgl(how):
+    """A real RGL file (../shared/data/rgl) broken: one field's offset at 2^40, cut to a
+    fraction of its size, or replaced by a Git LFS pointer."""
+    from shadelab.data import shared_path
+    from checks.files import broken_rgl
+    source = shared_path("rgl", "paper_white_rgb.bsdf")
+    if source is None:
+        pytest.skip("../shared/data/rgl is absent (optional shared data)")
+    return LFS_TEXT if how == "lfs" else broken_rgl(open(source, "rb").read(), how)
+
+
+def _rgl_case(command, how):
+    def build(folder):
+        asset = folder / "paint.bsdf"
+        asset.write_bytes(_rgl(how))
+        if command == "fit":
+            return ["fit", str(asset), *QUICK_FIT], asset.name
+        scene = folder / "scene.xml"
+        scene.write_text(MEASURED_XML.format(asset=asset.name))
+        if command == "render":
+            return ["render", str(scene), "--full"], asset.name
+        target = folder / "target.exr"
+        _valid_image(target)
+        return ["fit-image", str(scene), "--target", str(target), "--bsdf", "m", "--model", "phong",
+                "--iterations", "2", "-o", str(folder / "fit.json")], asset.name
+    return build
+
+
+def _disguised(template, real_ext, named_ext, how="truncated"):
+    """An asset of one kind under another's extension (a truncated EXR named .tga)."""
+    def build(folder):
+        real = folder / f"real{real_ext}"
+        _valid_image(real)
+        _corrupt(real, how)
+        asset = folder / f"broken{named_ext}"
+        real.rename(asset)
+        scene = folder / "scene.xml"
+        scene.write_text(template.format(asset=asset.name))
+        return ["render", str(scene), "--full"], asset.name
+    return build
+
+
+def _included_texture(folder):
+    """A truncated JPEG texture named in an <include>d file under a <path> folder."""
+    (folder / "textures").mkdir()
+    asset = folder / "textures" / "wood.jpg"
+    _valid_image(asset)
+    _corrupt(asset, "truncated")
+    (folder / "parts").mkdir()
+    (folder / "parts" / "shape.xml").write_text(
+        '<scene version="3.0.0"><shape type="sphere"><bsdf type="diffuse"><texture type="bitmap" '
+        'name="reflectance"><string name="filename" value="wood.jpg"/></texture></bsdf></shape></scene>')
+    scene = folder / "scene.xml"
+    scene.write_text('<scene version="3.0.0"><path value="textures"/>' + SENSOR
+                     + '<include filename="parts/shape.xml"/><emitter type="constant"/></scene>')
+    return ["render", str(scene), "--full"], "wood.jpg"
+
+
+def _fifo_asset(folder):
+    os.mkfifo(folder / "probe.exr")
+    scene = folder / "scene.xml"
+    scene.write_text(ENVMAP_XML.format(asset="probe.exr"))
+    return ["render", str(scene), "--full"], "probe.exr"
+
+
+def _fifo_in_sources(folder):
+    from shadelab.fit import sample_bsdf
+    import mitsuba as mi
+    sample_bsdf(mi.load_dict({"type": "principled"}), 100).save(str(folder / "a.npz"))
+    os.mkfifo(folder / "b.binary")
+    return ["fit", str(folder), *QUICK_FIT], "b.binary"
+
+
+def _lfs_source(name):
+    return _fit_source(name, LFS_TEXT)
+
+
+def _huge_npz(folder):
+    from checks.files import npz_declaring
+    path = folder / "paint.npz"
+    path.write_bytes(npz_declaring((10**9, 3)))
+    return ["fit", str(path), *QUICK_FIT], "paint.npz"
+
+
+CASES += [
+    ("render-rgl-offset-2^40", _rgl_case("render", "offset"), "past the end"),
+    ("render-rgl-cut-50", _rgl_case("render", 0.5), "past the end"),
+    ("render-rgl-lfs-pointer", _rgl_case("render", "lfs"), "Git LFS pointer"),
+    ("fit-rgl-offset-2^40", _rgl_case("fit", "offset"), "past the end"),
+    ("fit-rgl-cut-30", _rgl_case("fit", 0.3), "past the end"),
+    ("fit-rgl-cut-50", _rgl_case("fit", 0.5), "past the end"),
+    ("fit-rgl-cut-70", _rgl_case("fit", 0.7), "past the end"),
+    ("fit-rgl-lfs-pointer", _rgl_case("fit", "lfs"), "git lfs pull"),
+    ("fit-image-rgl-offset-2^40", _rgl_case("fit-image", "offset"), "past the end"),
+    ("fit-merl-lfs-pointer", _lfs_source("paint.binary"), "paint.binary is a Git LFS pointer"),
+    ("fit-npz-lfs-pointer", _lfs_source("paint.npz"), "paint.npz is a Git LFS pointer"),
+    ("fit-npz-declares-huge-array", _huge_npz, "(1000000000, 3)"),
+    ("fit-npz-truncated", lambda f: (_huge_npz(f), f.joinpath("paint.npz").write_bytes(
+        f.joinpath("paint.npz").read_bytes()[:300]), (["fit", str(f / "paint.npz"), *QUICK_FIT], "paint.npz"))[2],
+     "paint.npz"),
+    ("fit-fifo-in-source-folder", _fifo_in_sources, "not a regular file"),
+    ("envmap-exr-truncated-named-tga", _disguised(ENVMAP_XML, ".exr", ".tga"), "EXR"),
+    ("envmap-exr-truncated-named-dat", _disguised(ENVMAP_XML, ".exr", ".dat"), "EXR"),
+    ("texture-jpeg-truncated-named-bmp", _disguised(TEXTURE_XML, ".jpg", ".bmp"), "JPEG"),
+    ("texture-jpeg-truncated-in-include", _included_texture, "wood.jpg"),
+    ("envmap-fifo", _fifo_asset, "not a regular file"),
+    ("envmap-exr-lfs-pointer", lambda f: (f.joinpath("probe.exr").write_bytes(LFS_TEXT),
+                                          f.joinpath("s.xml").write_text(ENVMAP_XML.format(asset="probe.exr")),
+                                          (["render", str(f / "s.xml"), "--full"], "probe.exr"))[2],
+     "probe.exr is a Git LFS pointer"),
+    ("float-overflows-float32", _scene_text("big.xml", '<scene version="3.0.0">' + SENSOR + '<shape type="sphere">'
+                                            '<bsdf type="phong"><float name="exponent" value="1e39"/></bsdf>'
+                                            '</shape></scene>'), "overflows float32"),
+]
+
+
 @pytest.mark.parametrize("build,named", [pytest.param(b, n, id=i) for i, b, n in CASES])
 def test_hostile_input_is_one_line_exit_2_and_writes_nothing(build, named, tmp_path, monkeypatch, capfd):
     inputs, out = tmp_path / "in", tmp_path / "out"
