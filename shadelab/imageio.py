@@ -149,11 +149,32 @@ def check_writable(stem: str, extensions=(".exr", ".png")) -> None:
                             "choose another path with -o") from None
     if not os.path.isdir(folder):
         raise ShadelabError(f"output folder {folder} is not a folder; choose another path with -o")
-    if not os.access(folder, os.W_OK | os.X_OK):
-        raise ShadelabError(f"output folder {folder} is not writable; choose another path with -o")
-    for ext in extensions:
-        if os.path.isdir(stem + ext):
+    # A file created and removed, not os.access: root passes os.access on a read-only mount.
+    try:
+        with signals_deferred():         # the probe is never left behind
+            _remove([_new_temp(os.path.join(folder, "probe"))])
+    except OSError as e:
+        raise ShadelabError(f"output folder {folder} is not writable ({e.strerror}); "
+                            "choose another path with -o") from None
+    check_interrupted()
+    for ext in extensions or ("",):
+        check_name_length(stem + ext)
+        if ext and os.path.isdir(stem + ext):
             raise ShadelabError(f"output path {stem + ext} is a folder; choose another path with -o")
+
+
+def check_name_length(path: str) -> None:
+    """An output file name longer than its folder's file system allows is one line, before
+    the work (the OS would refuse it only when the file is written)."""
+    folder = os.path.dirname(os.path.abspath(path))
+    try:
+        limit = os.pathconf(folder, "PC_NAME_MAX")
+    except (OSError, ValueError):
+        limit = 255
+    name = os.path.basename(path)
+    if len(os.fsencode(name)) > limit:
+        raise ShadelabError(f"output name {name[:40]}... is {len(os.fsencode(name))} bytes long, and the file "
+                            f"system of {folder} allows at most {limit} in a name; choose a shorter -o")
 
 
 def _new_temp(path: str) -> str:
@@ -210,7 +231,7 @@ def commit(writers) -> list[str]:
     writers = list(writers)
     check_interrupted()
     for path, _ in writers:
-        check_writable(output_stem(path), ())
+        check_writable(path, ())
     pause_for_test("before-write")
     temps = []
     try:
@@ -220,6 +241,15 @@ def commit(writers) -> list[str]:
             if len(temps) == 1:
                 pause_for_test("exr-written")
         pause_for_test("temps-written")
+    except (OSError, RuntimeError) as e:
+        _remove(tmp for tmp, _ in temps)
+        # A full disk or a folder gone read-only: the OS's error, or Mitsuba's writer's
+        # (a RuntimeError naming the temporary); any other error is the writer's own.
+        if isinstance(e, RuntimeError) and not (temps and temps[-1][0] in str(e)):
+            raise
+        reason = e.strerror if isinstance(e, OSError) and e.strerror else str(e).rsplit(": ", 1)[-1]
+        raise ShadelabError(f"cannot write {path}: {reason}; free space in {os.path.dirname(os.path.abspath(path))} "
+                            "or choose another folder with -o (nothing of this output was kept)") from None
     except BaseException:
         _remove(tmp for tmp, _ in temps)
         raise

@@ -73,6 +73,7 @@ def _run(args) -> int:
     for path in outputs.values():
         if path:
             check_output(path)
+            imageio.check_name_length(path)
     import shadelab
     with imageio.signals_deferred():           # never interrupt Dr.Jit's native imports
         shadelab.set_variant("llvm_ad_rgb")
