@@ -16,18 +16,28 @@ would compute alone (the fit is deterministic), hence the key does not name the 
 Dask: by default an embedded ``LocalCluster`` of ``workers`` processes with one task each,
 Dr.Jit's thread pool per worker sized so the cores are not oversubscribed; ``scheduler``
 sends the tasks to an existing cluster (``dask scheduler`` / ``dask worker``, dask-jobqueue,
-Kubernetes). A worker that dies mid-task is replaced and its task rerun by Dask (``RETRIES``);
-a pair that fails for a reason of its own (bad data) becomes ``status`` ``error: <one line>``.
+Kubernetes). A worker that dies mid-task is replaced and its task rerun on another by Dask's
+scheduler (``distributed.scheduler.allowed-failures`` times, 3 by default; then ``KilledWorker``).
+
+Only a pair's own failure (bad data) is final: it is stored with ``status`` ``error: <one
+line>``. A pair whose task never came back (its workers died, the connection to the scheduler
+was lost, the machine ran out of memory) is in this run's table but not stored, so a rerun
+fits it again; and a rerun trusts a stored pair only after :meth:`Store.load` has checked it
+(a record of this key, a finite loss >= 0, its fit files there and its JSON the one stored).
 """
 from __future__ import annotations
 
+import asyncio
+import contextlib
 import csv
 import functools
 import hashlib
 import io
 import json
 import logging
+import math
 import os
+import re
 import signal
 import threading
 import time
@@ -41,10 +51,20 @@ PLAIN_MODELS = ("phong", "blinnphong", "disney")
 # The most Lafortune lobes the command line offers (fit --lobes, fit-image --lobes, --models
 # lafortune:N): each lobe adds 4-10 parameters, and beyond 8 a fit runs for minutes.
 MAX_LOBES = 8
-# Times Dask reruns a task whose worker died (killed, out of memory) before giving up.
+# Times Dask reruns a task that raised (fit_pair raises only MemoryError, the machine's want,
+# not the data's; a task whose worker died is rerun by the scheduler, see the docstring).
 RETRIES = 3
+# Test hook: with SHADELAB_TEST_KILL_AT=<file> in a worker's environment, a task whose source or
+# scene names the first word of that file kills its own worker process (os._exit) as long as the
+# file's second word, a count, is positive, and counts it down (see kill_for_test).
+KILL_ENV = "SHADELAB_TEST_KILL_AT"
+# Seconds a --scheduler has to accept the connection and answer Dask's handshake.
+CONNECT_TIMEOUT = 20
 # Options of a fit that change its result: part of every pair's key.
 RESULT_OPTIONS = ("samples", "seed", "loss", "matrix", "iterations", "restarts", "max_theta")
+# The most characters of a source's (or a combination's) name in an output file name: with the
+# model, the key and an extension it stays well below the 255 bytes most file systems allow.
+NAME_PART = 120
 CSV_COLUMNS = ("source", "model", "lobes", "loss", "seconds", "status", "task_seconds", "loss_name", "samples", "hash",
                "key", "json", "xml", "plot")
 
@@ -123,6 +143,23 @@ def one_line(e: BaseException) -> str:
         (lines[0] if lines else type(e).__name__)
 
 
+def kill_for_test(name: str) -> None:
+    """Test hook (see KILL_ENV): a worker dying mid-task, as a SIGKILL or the OOM killer does."""
+    trigger = os.environ.get(KILL_ENV)
+    if not trigger or not os.path.isfile(trigger):
+        return
+    with open(trigger) as f:
+        words = f.read().split()
+    if len(words) == 2 and words[0] in name and int(words[1]) > 0:
+        atomic_write(trigger, f"{words[0]} {int(words[1]) - 1}")
+        os._exit(17)
+
+
+def lost_task(e: BaseException) -> str:
+    """The status of a task that returned no record (never stored: a rerun retries it)."""
+    return f"{one_line(e)} (not stored; rerun to retry)"
+
+
 def fit_pair(path: str, content_hash: str, spec: ModelSpec, options: dict, parent: dict | None = None,
              threads: int | None = None) -> dict:
     """Fit one (source, model) pair; a plain record, never an exception for bad data.
@@ -137,6 +174,7 @@ def fit_pair(path: str, content_hash: str, spec: ModelSpec, options: dict, paren
               "hash": content_hash, "key": pair_key(content_hash, spec, options), "loss": float("nan"),
               "seconds": 0.0, "loss_name": options["loss"], "samples": 0}
     start = time.perf_counter()
+    kill_for_test(path)
     try:
         import shadelab
         shadelab.set_variant("llvm_ad_rgb")
@@ -162,6 +200,8 @@ def fit_pair(path: str, content_hash: str, spec: ModelSpec, options: dict, paren
                  f"{source.name}: {spec.label} ({options['loss']} loss {result.loss:.4g})")
         record.update(loss=result.loss, seconds=result.seconds, samples=result.samples, status="ok", json=result.to_json(),
                       xml=result.to_xml(), plot=png.getvalue().hex())
+    except MemoryError:                          # the worker's want: Dask retries it, a rerun too
+        raise
     except Exception as e:                       # a pair's own failure is its record, not the batch's
         record.update(status=f"error: {one_line(e)}")
     # seconds: the fit (its parent's included when computed here); task_seconds: all of it
@@ -174,12 +214,37 @@ def _name(path: str) -> str:
     return os.path.splitext(os.path.basename(path))[0]
 
 
+def name_part(text: str) -> str:
+    """``text`` cut to NAME_PART bytes of UTF-8 (whole characters), for a file name."""
+    return text.encode()[:NAME_PART].decode(errors="ignore")
+
+
 # --------------------------------------------------------------------------- the client side
 
 def atomic_write(path: str, data: bytes | str) -> None:
     """Write a file so that it is either absent or complete (imageio.commit: a temporary file,
     then a rename that SIGINT/SIGTERM cannot cut)."""
     imageio.commit([imageio.text_writer(path, data)])
+
+
+def read_record(path: str) -> tuple[object, str | None]:
+    """A stored record's JSON: (it, None); (None, None) when there is none; (None, why) when
+    it cannot be read (a folder or a FIFO in its place is never opened)."""
+    if not os.path.lexists(path):
+        return None, None
+    if not os.path.isfile(path):
+        return None, f"{path} is not a file"
+    try:
+        with open(path) as f:
+            return json.load(f), None
+    except (OSError, ValueError) as e:
+        return None, f"{path} is not readable JSON ({one_line(e)})"
+
+
+def stored_file(outdir: str, name) -> bool:
+    """Whether a record's file ``name`` (relative to OUTDIR) is there and not empty."""
+    full = os.path.join(outdir, name) if isinstance(name, str) else None
+    return full is not None and os.path.isfile(full) and os.path.getsize(full) > 0
 
 
 class Store:
@@ -193,23 +258,65 @@ class Store:
             raise ShadelabError(f"-o {outdir}: folder {parent} does not exist; create it first")
         self.outdir = outdir
         for sub in ("pairs", "fits"):
-            os.makedirs(os.path.join(outdir, sub), exist_ok=True)
+            imageio.check_writable(os.path.join(outdir, sub, "pair"), ())
 
     def _pair_path(self, key):
         return os.path.join(self.outdir, "pairs", f"{key}.json")
 
     def load(self, key) -> dict | None:
-        try:
-            with open(self._pair_path(key)) as f:
-                return json.load(f)
-        except (OSError, ValueError):
+        """The stored pair of ``key`` if it can be trusted, else None (see :meth:`check`)."""
+        record, _ = self.check(key)
+        return record
+
+    def check(self, key) -> tuple[dict | None, str | None]:
+        """(the stored pair of ``key``, None) when it can be reused; (None, why not) when a
+        record is there but cannot (edited, truncated, its files gone); (None, None) when
+        there is none."""
+        path = self._pair_path(key)
+        record, why = read_record(path)
+        if record is None:
+            return None, why
+        why = self._invalid(record, key)
+        return (None, f"{path} {why}") if why else (record, None)
+
+    def _invalid(self, record, key) -> str | None:
+        if not isinstance(record, dict) or record.get("key") != key:
+            return "is not the record of this pair"
+        status, loss = record.get("status"), record.get("loss")
+        if not isinstance(status, str) or not (status == "ok" or status.startswith("error: ")):
+            return "has no status"
+        if record.get("retry"):
+            return "records a failure of its worker, not of its data"
+        if status != "ok":
             return None
+        if not isinstance(loss, (int, float)) or not math.isfinite(loss) or loss < 0:
+            return f"gives the loss {loss!r}, which no fit gives"
+        if not isinstance(record.get("json"), str):
+            return "holds no fit"
+        try:
+            fitted = json.loads(record["json"])
+        except ValueError:
+            return "holds a fit that is not JSON"
+        if not isinstance(fitted, dict) or not isinstance(fitted.get("params"), dict) or fitted.get("loss") != loss:
+            return "holds a fit that does not match its loss"
+        for column in ("json_file", "xml_file", "plot_file"):
+            if not stored_file(self.outdir, record.get(column)):
+                return f"names the fit file {record.get(column)}, which is missing or empty"
+        with open(os.path.join(self.outdir, record["json_file"]), encoding="utf-8", errors="replace") as f:
+            if f.read() != record["json"]:
+                return f"names the fit file {record['json_file']}, which was changed since"
+        return None
 
     def save(self, record: dict) -> dict:
         """Write a finished pair and its fit's files; returns the record as stored (no plot bytes)."""
         stored = dict(record)
         plot = stored.pop("plot", None)
-        stem = os.path.join("fits", f"{record['source']}_{record['model'].replace(':', '')}_{record['key'][:8]}")
+        if record.get("retry"):
+            raise ValueError("a record of a failed worker is not stored: a rerun retries its pair")
+        # The source's name is cut so that the file names stay within the file system's limit
+        # (the key keeps them apart).
+        stem = os.path.join("fits", f"{name_part(record['source'])}_{record['model'].replace(':', '')}"
+                                    f"_{record['key'][:8]}")
         writers = []
         if record["status"] == "ok":
             writers = [imageio.text_writer(os.path.join(self.outdir, stem + ".json"), record["json"]),
@@ -219,6 +326,10 @@ class Store:
         # One commit: a pair's record is never there without its files, nor its files half written.
         imageio.commit(writers + [imageio.text_writer(self._pair_path(record["key"]), json.dumps(stored))])
         return stored
+
+    def kept(self, pairs: list) -> str:
+        saved = sum(1 for p in pairs if self.load(p.key) is not None)
+        return f"kept {saved} of {len(pairs)} pairs in {self.outdir}; rerun the same command to resume"
 
     def interrupted(self, pairs: list, todo: list) -> str:
         """What a batch of ``pairs`` kept when interrupted fitting ``todo``, for its last line."""
@@ -248,13 +359,55 @@ def plan_pairs(paths: list[str], specs: list[ModelSpec], options: dict) -> list[
     return pairs
 
 
+def check_scheduler(address: str) -> None:
+    """One line unless ``address`` is a Dask scheduler's that answers within CONNECT_TIMEOUT.
+
+    distributed's ``Client(timeout=)`` bounds the TCP connect but not the handshake after it
+    (``comm.read()`` without a timeout in ``distributed.comm.core.connect``): a port that
+    accepts and never speaks held it for good. So the handshake is made once here, with an
+    asynchronous client under ``asyncio.wait_for``, before the client the batch uses."""
+    from distributed.comm.addressing import parse_host_port
+    scheme, sep, location = address.partition("://")
+    try:
+        if sep and scheme not in ("tcp", "tls"):
+            raise ValueError(scheme)
+        host, port = parse_host_port(location if sep else address)
+        if not re.fullmatch(r"[\w.\-]+|\[[0-9a-fA-F:.]+\]|[0-9a-fA-F:]+", host or "") or not 0 < int(port) < 65536:
+            raise ValueError(port)
+    except (TypeError, ValueError):
+        raise ShadelabError(f"--scheduler {address}: not a Dask scheduler's address; give it as tcp://HOST:PORT, "
+                            "e.g. tcp://10.0.0.5:8786") from None
+
+    async def handshake():
+        from dask.distributed import Client
+        client = Client(address, asynchronous=True, timeout=CONNECT_TIMEOUT)
+        try:
+            await asyncio.wait_for(client, CONNECT_TIMEOUT)
+        finally:
+            with contextlib.suppress(Exception):
+                await asyncio.wait_for(client.close(), 5)
+    try:
+        asyncio.run(handshake())
+    except asyncio.TimeoutError:
+        raise ShadelabError(f"--scheduler {address}: no Dask scheduler answered within {CONNECT_TIMEOUT} s "
+                            "(nothing listens there, or what listens does not speak Dask's protocol); start one "
+                            "with `dask scheduler` or check the address") from None
+    except OSError as e:
+        raise ShadelabError(f"--scheduler {address}: no Dask scheduler answers ({one_line(e)}); start one "
+                            "with `dask scheduler` or check the address") from None
+    except Exception as e:              # it answered in another protocol (garbage frames)
+        raise ShadelabError(f"--scheduler {address}: what answers there is no Dask scheduler "
+                            f"({one_line(e)[:80].rstrip()}...); check the address") from None
+
+
 def dask_client(workers: int | None, scheduler: str | None):
     """(client, threads per worker, close): an existing cluster's client, or a LocalCluster's."""
     from dask.distributed import Client, LocalCluster
     if scheduler:
+        check_scheduler(scheduler)
         try:
-            client = Client(scheduler, timeout="20s")
-        except OSError as e:
+            client = Client(scheduler, timeout=CONNECT_TIMEOUT)
+        except (OSError, asyncio.TimeoutError) as e:
             raise ShadelabError(f"--scheduler {scheduler}: no Dask scheduler answers ({e}); start one with "
                                 "`dask scheduler` or check the address") from None
         return client, None, client.close
@@ -290,7 +443,11 @@ def run_batch(paths: list[str], specs: list[ModelSpec], options: dict, outdir: s
 
     store = Store(outdir)
     pairs = plan_pairs(paths, specs, options)
-    records = {p.key: store.load(p.key) for p in pairs}
+    records = {}
+    for p in pairs:
+        records[p.key], why = store.check(p.key)
+        if why:
+            echo(f"{_name(p.path)} {p.spec.label}: not reused, {why}; fitting it again")
     done = {k for k, r in records.items() if r is not None}
     todo = [p for p in pairs if p.key not in done]
     echo(f"{len(pairs)} pairs ({len(paths)} sources x {len(specs)} models): reused {len(done)} finished, "
@@ -315,13 +472,15 @@ def run_batch(paths: list[str], specs: list[ModelSpec], options: dict, outdir: s
             pair_of = {f.key: by_key[k] for k, f in futures.items()}
             for future in as_completed(list(futures.values())):
                 try:
-                    record = future.result()
-                except Exception as e:          # e.g. KilledWorker: its workers died RETRIES times
+                    result = future.result()
+                except Exception as e:          # no record came back: KilledWorker, a lost scheduler
                     p = pair_of[future.key]
                     record = {"source": _name(p.path), "path": p.path, "model": p.spec.label, "lobes": p.spec.lobes,
                               "hash": p.hash, "key": p.key, "loss": float("nan"), "seconds": 0.0,
-                              "loss_name": options["loss"], "samples": 0, "status": f"error: {one_line(e)}"}
-                record = store.save(record)
+                              "loss_name": options["loss"], "samples": 0, "retry": True,
+                              "status": f"error: {lost_task(e)}"}
+                else:
+                    record = store.save(result)
                 records[record["key"]] = record
                 if bar is not None:
                     bar.update(1)
@@ -329,6 +488,8 @@ def run_batch(paths: list[str], specs: list[ModelSpec], options: dict, outdir: s
                                         f"{record['loss']:.4g}" if record["status"] == "ok" else record["status"][:40])
             if bar is not None:
                 bar.close()
+        except ShadelabError as e:              # the disk filled, the folder went read-only
+            raise ShadelabError(f"{e}; {store.kept(pairs)}") from None
         except BaseException as e:
             interrupt = imageio.interrupt_cause(e)      # e itself, or one Dask wrapped
             if interrupt is None:
@@ -427,6 +588,8 @@ def run_command(args) -> int:
     rows = run_batch(find_sources(args.source), specs, options, args.output, args.workers, args.scheduler,
                      progress=not args.quiet)
     failed = [r for r in rows if r["status"] != "ok"]
+    lost = sum(1 for r in failed if r.get("retry"))
     print(f"wrote {os.path.join(args.output, 'results.csv')} and README.md: {len(rows) - len(failed)} pairs fitted"
-          + (f", {len(failed)} failed (status in results.csv)" if failed else ""))
+          + (f", {len(failed)} failed (status in results.csv)" if failed else "")
+          + (f"; {lost} of them lost their worker and were not stored: rerun to fit them" if lost else ""))
     return 1 if failed else 0       # the rest are kept; a script sees that not all fitted

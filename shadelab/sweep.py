@@ -22,7 +22,7 @@ import time
 
 import numpy as np
 
-from . import batch
+from . import batch, imageio
 from .errors import ShadelabError
 
 
@@ -84,7 +84,9 @@ def combo_key(content: str, combo: dict, options: dict) -> str:
 
 
 def combo_name(combo: dict) -> str:
-    return "_".join(f"{k}-{v}" for k, v in combo.items()).replace(os.sep, "-")
+    """The combination in a file name, cut to batch.NAME_PART bytes (the key that follows it
+    in the name keeps combinations apart)."""
+    return batch.name_part("_".join(f"{k}-{v}" for k, v in combo.items()).replace(os.sep, "-"))
 
 
 def render_combo(spec: str, content: str, defines: dict, options: dict, threads: int | None = None) -> dict:
@@ -95,6 +97,7 @@ def render_combo(spec: str, content: str, defines: dict, options: dict, threads:
         import drjit as dr
         dr.set_thread_count(int(threads))
     start = time.perf_counter()
+    batch.kill_for_test(combo_name(defines))
     try:
         if scene_hash(spec, defines) != content:
             raise ShadelabError(f"{spec}: changed since the sweep began, or not visible on this worker")
@@ -105,6 +108,8 @@ def render_combo(spec: str, content: str, defines: dict, options: dict, threads:
         result = pipeline.render(scene, spp=options.get("spp"), seed=options.get("seed", 0))
         return {"parameters": defines, "status": "ok", "image": np.asarray(result.image, dtype=np.float32),
                 "seconds": time.perf_counter() - start}
+    except MemoryError:                         # the worker's want: Dask retries it, a rerun too
+        raise
     except Exception as e:                      # one combination's failure is its record
         return {"parameters": defines, "status": f"error: {batch.one_line(e)}", "image": None,
                 "seconds": time.perf_counter() - start}
@@ -113,7 +118,6 @@ def render_combo(spec: str, content: str, defines: dict, options: dict, threads:
 def run_sweep(spec: str, sweeps: dict, base_defines: dict, options: dict, outdir: str, workers=None,
               scheduler=None, progress=True, echo=print) -> list[dict]:
     from dask.distributed import as_completed
-    from . import imageio
 
     for folder in (outdir, os.path.join(outdir, "images"), os.path.join(outdir, "combos")):
         if os.path.exists(folder) and not os.path.isdir(folder):
@@ -136,12 +140,11 @@ def run_sweep(spec: str, sweeps: dict, base_defines: dict, options: dict, outdir
     keys = [combo_key(h, {**base_defines, **c}, options) for h, c in zip(contents, combos)]
     content_of = dict(zip(keys, contents))
     records = {}
-    for key in keys:
-        try:
-            with open(os.path.join(outdir, "combos", f"{key}.json")) as f:
-                records[key] = json.load(f)
-        except (OSError, ValueError):
-            pass
+    for key, combo in zip(keys, combos):
+        records[key], why = stored_combo(outdir, key)
+        if why:
+            echo(f"{combo_name(combo)}: not reused, {why}; rendering it again")
+    records = {k: r for k, r in records.items() if r is not None}
     todo = [(k, c) for k, c in zip(keys, combos) if k not in records]
     echo(f"{len(combos)} combinations: reused {len(combos) - len(todo)} rendered, {len(todo)} to render")
     if todo:
@@ -155,24 +158,71 @@ def run_sweep(spec: str, sweeps: dict, base_defines: dict, options: dict, outdir
                 bar = tqdm(total=len(todo), desc="renders", unit="image")
             for future in as_completed(list(futures)):
                 key, combo = futures[future]
-                record = future.result()
+                try:
+                    record = future.result()
+                except Exception as e:          # no record came back (KilledWorker, a lost scheduler):
+                    record = {"parameters": {**base_defines, **combo}, "image": None, "seconds": 0.0,
+                              "retry": True, "status": f"error: {batch.lost_task(e)}"}
                 image = record.pop("image")
                 record["key"], record["sweep"] = key, combo
-                if image is not None:
-                    stem = os.path.join(outdir, "images", f"{combo_name(combo)}_{key[:8]}")
-                    imageio.write_image(stem, image)
-                    record["png"] = os.path.relpath(stem + ".png", outdir)
-                batch.atomic_write(os.path.join(outdir, "combos", f"{key}.json"), json.dumps(record))
+                if not record.get("retry"):     # a labelled cell this run, not stored: a rerun retries it
+                    save_combo(outdir, record, image)
                 records[key] = record
                 if bar is not None:
                     bar.update(1)
             if bar is not None:
                 bar.close()
+        except ShadelabError as e:              # the disk filled, the folder went read-only
+            raise ShadelabError(f"{e}; {kept(outdir, keys)}; rerun the same command to resume") from None
+        except BaseException as e:
+            interrupt = imageio.interrupt_cause(e)
+            if interrupt is None:
+                raise
+            # cli.py prints this, not "nothing was written": the images saved so far are kept.
+            interrupt.kept = (f"{kept(outdir, keys)} (sheet.png comes when all are); rerun the same command "
+                              "to resume: it reuses them")
+            raise interrupt from None
         finally:
             close()
     rows = [records[k] for k in keys]
     contact_sheet(os.path.join(outdir, "sheet.png"), outdir, sweeps, rows, os.path.basename(spec))
     return rows
+
+
+def save_combo(outdir: str, record: dict, image) -> None:
+    """One combination's image (EXR and PNG) and its record, in one commit: a record is never
+    there without its image."""
+    writers = []
+    if image is not None:
+        stem = os.path.join(outdir, "images", f"{combo_name(record['sweep'])}_{record['key'][:8]}")
+        writers = imageio.image_writers(stem, image)
+        record["png"], record["exr"] = (os.path.relpath(stem + ext, outdir) for ext in (".png", ".exr"))
+    writers.append(imageio.text_writer(os.path.join(outdir, "combos", f"{record['key']}.json"), json.dumps(record)))
+    imageio.commit(writers)
+
+
+def stored_combo(outdir: str, key: str) -> tuple[dict | None, str | None]:
+    """(the stored record of ``key``, None) when it can be reused; (None, why not) when one is
+    there but cannot (not JSON, another key, its image gone); (None, None) when there is none."""
+    path = os.path.join(outdir, "combos", f"{key}.json")
+    record, why = batch.read_record(path)
+    if record is None:
+        return None, why
+    if not isinstance(record, dict) or record.get("key") != key or not isinstance(record.get("sweep"), dict):
+        return None, f"{path} is not the record of this combination"
+    status = record.get("status")
+    if record.get("retry") or not isinstance(status, str) or not (status == "ok" or status.startswith("error: ")):
+        return None, f"{path} records no result"
+    if status == "ok":
+        for column in ("png", "exr"):
+            if not batch.stored_file(outdir, record.get(column)):
+                return None, f"{path} names the image {record.get(column)}, which is missing or empty"
+    return record, None
+
+
+def kept(outdir: str, keys: list[str]) -> str:
+    saved = sum(1 for k in keys if stored_combo(outdir, k)[0] is not None)
+    return f"kept {saved} of {len(keys)} images in {outdir}"
 
 
 def contact_sheet(path: str, outdir: str, sweeps: dict, rows: list[dict], title: str) -> None:
@@ -190,10 +240,16 @@ def contact_sheet(path: str, outdir: str, sweeps: dict, rows: list[dict], title:
         ax = axes[index // ncols][index % ncols]
         ax.set_xticks([])
         ax.set_yticks([])
+        label = record["status"]
         if record.get("png"):
-            ax.imshow(mpimg.imread(os.path.join(outdir, record["png"])))
-        else:
-            ax.text(0.5, 0.5, record["status"][:60], ha="center", va="center", wrap=True, fontsize=6)
+            try:
+                ax.imshow(mpimg.imread(os.path.join(outdir, record["png"])))
+                label = None
+            except (OSError, ValueError, SyntaxError) as e:    # edited since: the cell says so
+                label = f"error: {record['png']} unreadable ({batch.one_line(e)})"
+        if label:                                   # a failed cell: its status, on a grey ground
+            ax.set_facecolor("0.85")
+            ax.text(0.5, 0.5, label[:160], ha="center", va="center", wrap=True, fontsize=5)
         sweep = record["sweep"]
         if index < ncols:
             ax.set_title(f"{names[0]} = {sweep[names[0]]}", fontsize=8)
@@ -218,6 +274,8 @@ def run_command(args, defines: dict, resolution) -> int:
     rows = run_sweep(args.scene, sweeps, defines, options, args.output, args.workers, args.scheduler,
                      progress=True)
     failed = [r for r in rows if r["status"] != "ok"]
+    lost = sum(1 for r in failed if r.get("retry"))
     print(f"wrote {os.path.join(args.output, 'sheet.png')}: {len(rows) - len(failed)} images"
-          + (f", {len(failed)} failed: {failed[0]['status']}" if failed else ""))
+          + (f", {len(failed)} failed: {failed[0]['status']}" if failed else "")
+          + (f"; {lost} of them lost their worker and were not stored: rerun to render them" if lost else ""))
     return 1 if failed else 0       # the rest are kept; a script sees that not all rendered
