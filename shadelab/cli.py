@@ -9,6 +9,7 @@ import argparse
 import importlib
 import pkgutil
 import sys
+import warnings
 
 from .errors import unwrap_plugin_error
 
@@ -46,7 +47,14 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """A library's warning (the IES reader's, a data reader's) as one line that names its
+    subject, not Python's two lines with the module path and the source line."""
+    print(f"shadelab: warning: {' '.join(str(message).split())}", file=file or sys.stderr)
+
+
 def main(argv: list[str] | None = None) -> int:
+    warnings.showwarning = _one_line_warning
     argv = sys.argv[1:] if argv is None else argv
     if not argv:
         argv = ["render"]            # `shadelab` alone renders the default scene

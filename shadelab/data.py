@@ -58,3 +58,22 @@ def load_bsdf(bsdf):
             bsdf = bsdf.replace("<bsdf ", '<bsdf version="3.0.0" ', 1)
         return mi.load_string(bsdf)
     return bsdf
+
+
+# Mitsuba's own scenes (mitsuba-data's tests/ and docs/, the tutorials): one folder each,
+# keeping the repository's paths; sources.txt names each scene's main file.
+MITSUBA_SCENES = ("mitsuba_scenes",)
+
+
+def mitsuba_scenes() -> list[tuple[str, str]]:
+    """(name, main file) of every scene in ``../shared/data/mitsuba_scenes``; [] when absent."""
+    listing = shared_path(*MITSUBA_SCENES, "sources.txt")
+    if listing is None:
+        return []
+    found = []
+    with open(listing, encoding="utf-8") as f:
+        for line in f:
+            if line.strip() and not line.startswith("#"):
+                name, main = (field.strip() for field in line.split("|")[:2])
+                found.append((name, os.path.join(os.path.dirname(listing), name, main)))
+    return found

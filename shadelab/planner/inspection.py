@@ -18,7 +18,7 @@ from collections import OrderedDict
 import numpy as np
 
 from .. import meshes
-from .facts import INTEGRATOR_TYPES, UNBOUNDED, EmitterFacts, IntegratorFacts, SceneFacts, ShapeFacts, SourceFacts
+from .facts import INTEGRATOR_TYPES, PLANNED_TYPES, UNBOUNDED, EmitterFacts, IntegratorFacts, SceneFacts, ShapeFacts, SourceFacts
 from .rules import topology_matters
 
 # Closed/convex of a mesh costs a few microseconds per face (edge sort, vertex merge); above
@@ -265,7 +265,7 @@ def _inside(facts: ShapeFacts, camera: np.ndarray) -> bool:
     return bool(np.all(camera >= lo) and np.all(camera <= hi))
 
 
-def _shape_facts(scene, camera: np.ndarray) -> tuple[list, str | None, tuple]:
+def _shape_facts(scene, camera: np.ndarray, analyse: bool = True) -> tuple[list, str | None, tuple]:
     """(shape facts, id of a closed opaque shape around the camera, skipped analyses).
 
     1. Every shape's basic facts. 2. Which shapes reflect (the BSDF probe) and which meshes
@@ -277,6 +277,8 @@ def _shape_facts(scene, camera: np.ndarray) -> tuple[list, str | None, tuple]:
     """
     shapes = scene.shapes()
     facts = [_basic_facts(s, i) for i, s in enumerate(shapes)]
+    if not analyse:
+        return facts, None, ()
     order = sorted(range(len(shapes)), key=lambda i: not (facts[i].emitter or "delta" in facts[i].lobes))
     first, rest = order[:FIRST_SHAPES], order[FIRST_SHAPES:]
     _reflection_facts(scene, shapes, facts, first)
@@ -364,11 +366,18 @@ def inspect_scene(scene, source: SourceFacts | None = None, explicit=(frozenset(
     size = float(np.linalg.norm(np.array(b.max).ravel() - np.array(b.min).ravel())) if scene.shapes() else 1.0
     if not np.isfinite(size):
         size = 1.0                         # NaN vertices: no scale to compare lights with
-    shapes, inside, skipped = _shape_facts(scene, camera)
-    shape_ids = {(sh.ptr if hasattr(sh, "ptr") else id(sh)): f.id for sh, f in zip(scene.shapes(), shapes)}
     top = scene.integrator()
     fog = top is not None and type_of(top) == "fog"
     integrator = top.nested if fog else top
+    kind = None if integrator is None else type_of(integrator)
+    # The BSDF probe and the mesh analysis only serve integrator changes: for an integrator
+    # the planner leaves as written (moment, aov, an unknown one), they cannot change the plan.
+    analyse = kind is None or kind in PLANNED_TYPES
+    shapes, inside, skipped = _shape_facts(scene, camera, analyse)
+    if not analyse:
+        skipped = (f"BSDF probe and mesh analysis skipped: the planner leaves a {kind} integrator "
+                   "as written, so they cannot change the plan (shapes assumed to reflect)",)
+    shape_ids = {(sh.ptr if hasattr(sh, "ptr") else id(sh)): f.id for sh, f in zip(scene.shapes(), shapes)}
     return SceneFacts(shapes=shapes, emitters=[_emitter_facts(e, max(size, 1e-6), i, shape_ids)
                                                for i, e in enumerate(scene.emitters())],
                       integrator=integrator_facts(integrator, explicit[0]), fog=fog,

@@ -242,8 +242,7 @@ def decide(facts: SceneFacts, default_variant: str = "llvm_ad_rgb", upgrade: boo
     inter = _interreflection(facts, example)
     media, media_kept = _media(facts)
     fog = _fog(facts)
-    aovs = Decision("aovs", bool(integ.aovs), "asked" if integ.aovs else "none",
-                    ("AOVs asked: " + ", ".join(integ.aovs)) if integ.aovs else "no AOV integrator")
+    aovs = _aovs(integ)
     decisions.append(inter)
     kept += media_kept
     stages: list = []
@@ -272,6 +271,21 @@ def decide(facts: SceneFacts, default_variant: str = "llvm_ad_rgb", upgrade: boo
     changed = explicit_changes(integ.explicit, base, stages[-1][1] if stages else None)
     return Plan(decisions, variant, stages, kept, base, facts.fog, changed,
                 default_variant=default_variant, skipped=tuple(facts.skipped))
+
+
+# Integrators that write other quantities than (or besides) the radiance of one image.
+AOV_LIKE = {"moment": "moment integrator: the nested integrator's image with its first and second "
+                      "moments as extra channels",
+            "depth": "depth integrator: the distance to the first surface, not radiance",
+            "stokes": "stokes integrator: the four Stokes components as extra channels"}
+
+
+def _aovs(integ) -> Decision:
+    if integ.aovs:
+        return Decision("aovs", True, "asked", "AOVs asked: " + ", ".join(integ.aovs))
+    if integ.type in AOV_LIKE:
+        return Decision("aovs", True, "asked", AOV_LIKE[integ.type])
+    return Decision("aovs", False, "none", "no AOV integrator")
 
 
 def _lights(facts: SceneFacts) -> Decision:
