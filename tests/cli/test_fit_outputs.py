@@ -70,7 +70,7 @@ def _fit_image_argv(folder, out):
 
 # -- a writer that fails ------------------------------------------------------------------------
 
-def test_fit_whose_plot_fails_writes_no_json_nor_xml(source, tmp_path, monkeypatch):
+def test_fit_whose_plot_fails_writes_no_json_nor_xml(source, tmp_path, monkeypatch, capsys):
     out = tmp_path / "out"
     out.mkdir()
     (out / "m.json").write_text("earlier run")        # an earlier run's result stays as it was
@@ -81,8 +81,9 @@ def test_fit_whose_plot_fails_writes_no_json_nor_xml(source, tmp_path, monkeypat
         raise OSError(28, "No space left on device")
 
     monkeypatch.setattr("shadelab.fit.plots.plot_fit", failing_plot)
-    with pytest.raises(OSError, match="No space left"):
-        cli.main(_fit_argv(source, out))
+    assert cli.main(_fit_argv(source, out)) == 2           # a full disk is one line naming the folder
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "No space left" in err and str(out) in err
     assert sorted(p.name for p in out.iterdir()) == ["m.json"]
     assert (out / "m.json").read_text() == "earlier run"
 
