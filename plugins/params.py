@@ -517,18 +517,23 @@ def _default_text(param: Param) -> str:
     return str(param.default)
 
 
+def parameter_table(plugin: str) -> str:
+    """The plugin's parameters as one Markdown table, from its declarations (the README's
+    tables and the site's plugin reference pages are this table)."""
+    lines = ["| parameter | kind | allowed | default | ∂ | meaning |", "|---|---|---|---|---|---|"]
+    for p in declarations(plugin):
+        allowed = p.range_text() if p.kind in ("string", "bool") else (
+            "finite" if p.range_text() == "any finite value" else p.range_text())
+        lines.append(f"| `{p.name}` | {p.kind} | {allowed} | {_default_text(p)} | "
+                     f"{'yes' if p.differentiable else ''} | {p.doc} |")
+    return "\n".join(lines)
+
+
 def readme_tables() -> str:
     """One Markdown table per plugin, from the declarations."""
     lines = [README_BEGIN, ""]
     for plugin in plugin_names():
-        lines += [f"**`{plugin}`**", "",
-                  "| parameter | kind | allowed | default | ∂ | meaning |", "|---|---|---|---|---|---|"]
-        for p in declarations(plugin):
-            allowed = p.range_text() if p.kind in ("string", "bool") else (
-                "finite" if p.range_text() == "any finite value" else p.range_text())
-            lines.append(f"| `{p.name}` | {p.kind} | {allowed} | {_default_text(p)} | "
-                         f"{'yes' if p.differentiable else ''} | {p.doc} |")
-        lines.append("")
+        lines += [f"**`{plugin}`**", "", parameter_table(plugin), ""]
     lines.append(README_END)
     return "\n".join(lines)
 
