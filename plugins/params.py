@@ -524,8 +524,9 @@ def parameter_table(plugin: str) -> str:
     for p in declarations(plugin):
         allowed = p.range_text() if p.kind in ("string", "bool") else (
             "finite" if p.range_text() == "any finite value" else p.range_text())
+        doc = p.doc.replace("|", r"\|")      # a bare pipe (|n.l|) would end the cell
         lines.append(f"| `{p.name}` | {p.kind} | {allowed} | {_default_text(p)} | "
-                     f"{'yes' if p.differentiable else ''} | {p.doc} |")
+                     f"{'yes' if p.differentiable else ''} | {doc} |")
     return "\n".join(lines)
 
 

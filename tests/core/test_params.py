@@ -372,7 +372,7 @@ def test_readme_tables_list_every_parameter_with_its_range():
         assert f"**`{plugin}`**" in tables
         for p in params.declarations(plugin):
             row = next(line for line in tables.splitlines() if line.startswith(f"| `{p.name}` |")
-                       and p.doc in line)
+                       and p.doc.replace("|", r"\|") in line)
             assert p.range_text() in row or "finite" in row
 
 
