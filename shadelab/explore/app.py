@@ -1,10 +1,10 @@
 """The explorer's web app: a FastAPI factory, its JSON API and the static page.
 
     GET  /api/models                      every shadelab BSDF, principled and the loaded sources
-    POST /api/slice   {model, params, theta_i_deg, n}        -> {theta_o_deg, f: [[r, g, b], ...]}
-    POST /api/lobe    {model, params, theta_i_deg, n_theta, n_phi} -> {x, y, z, r}
+    POST /api/slice, /api/lobe, /api/halfdiff, /api/halfdiff/image   the BRDF views (view_routes.py)
     POST /api/albedo  {model, params, n_theta, spp}          -> {theta_i_deg, albedo: [[r, g, b], ...]}
-    POST /api/sphere  {model, params, width, light, spp, seed} -> image/png
+    POST /api/sphere  {model, params, width, light, spp, seed, light_theta_deg, light_phi_deg,
+                       exposure, format}                    -> image/png (RGBA) or image/x-exr
     POST /api/difference {a: {model, params}, b: {...}, width, light, spp} -> image/png (|a - b|)
     POST /api/shading {model, params, n, shading, width, spp} -> image/png (the ``local`` integrator)
     POST /api/export  {model, params}                        -> {xml}
@@ -31,7 +31,6 @@ from __future__ import annotations
 import asyncio
 import os
 from contextlib import asynccontextmanager
-from typing import Any, Literal
 
 from shadelab.errors import ShadelabError
 
@@ -161,47 +160,11 @@ class Explorer:
         self.materials.clear()
 
 
-# --- request bodies (at module level, so that FastAPI resolves their annotations) ---------
 from fastapi import Request  # noqa: E402
-from pydantic import BaseModel, Field  # noqa: E402
 
 from . import models, render  # noqa: E402
-
-class Material(BaseModel):
-    model: str
-    params: dict[str, Any] = Field(default_factory=dict)
-
-class Slice(Material):
-    theta_i_deg: float = Field(30.0, ge=0.0, le=90.0)
-    n: int = Field(256, ge=2, le=models.MAX_SLICE)
-
-class Lobe(Material):
-    theta_i_deg: float = Field(30.0, ge=0.0, le=90.0)
-    n_theta: int = Field(32, ge=2, le=models.MAX_LOBE)
-    n_phi: int = Field(64, ge=3, le=models.MAX_LOBE)
-
-class Albedo(Material):
-    n_theta: int = Field(46, ge=2, le=180)
-    spp: int = Field(4096, ge=16, le=65536)
-
-class Sphere(Material):
-    width: int = Field(256, ge=8, le=render.MAX_WIDTH)
-    light: Literal["point", "directional", "studio"] = "point"
-    spp: int = Field(16, ge=1, le=render.MAX_SPP)
-    seed: int = Field(0, ge=0, le=2**31 - 1)
-
-class Difference(BaseModel):
-    a: Material
-    b: Material
-    width: int = Field(256, ge=8, le=render.MAX_WIDTH)
-    light: Literal["point", "directional", "studio"] = "point"
-    spp: int = Field(16, ge=1, le=render.MAX_SPP)
-
-class Shading(Material):
-    n: int = Field(5, ge=1, le=64)
-    shading: Literal["flat", "gouraud", "pixel"] = "gouraud"
-    width: int = Field(256, ge=8, le=render.MAX_WIDTH)
-    spp: int = Field(4, ge=1, le=64)
+from .bodies import Albedo, Difference, Material, Shading, Sphere  # noqa: E402
+from .view_routes import add_view_routes  # noqa: E402
 
 
 def create_app(sources=(), variant: str | None = None, host: str = "127.0.0.1", port: int = 8765):
@@ -271,8 +234,8 @@ def create_app(sources=(), variant: str | None = None, host: str = "127.0.0.1", 
             chunks.append(chunk)
         return b"".join(chunks)
 
-    def png_response(image, **headers):
-        return Response(render.png(image), media_type="image/png",
+    def png_response(image, exposure=0.0, **headers):
+        return Response(render.png(image, exposure), media_type="image/png",
                         headers={"Cache-Control": "no-store", **headers})
 
     # -- the page ------------------------------------------------------------------------
@@ -297,23 +260,7 @@ def create_app(sources=(), variant: str | None = None, host: str = "127.0.0.1", 
                 "lights": list(render.LIGHTS), "shadings": list(render.SHADINGS),
                 "variant": explorer.variant}
 
-    @app.post("/api/slice")
-    async def slice_(req: Slice, request: Request):
-        def work():
-            _, bsdf, _ = explorer.bsdf(req.model, req.params)
-            theta_o, f = models.incidence_slice(models.brdf_function(bsdf), req.theta_i_deg, req.n)
-            return {"model": req.model, "theta_i_deg": req.theta_i_deg, "theta_o_deg": theta_o.tolist(),
-                    "f": np.nan_to_num(f).tolist()}
-        return await explorer.run(work, priority=URGENT, request=request)
-
-    @app.post("/api/lobe")
-    async def lobe(req: Lobe, request: Request):
-        def work():
-            _, bsdf, _ = explorer.bsdf(req.model, req.params)
-            (x, y, z), r = models.lobe_surface(models.brdf_function(bsdf), req.theta_i_deg,
-                                               req.n_theta, req.n_phi)
-            return {"x": x.tolist(), "y": y.tolist(), "z": z.tolist(), "r": r.tolist()}
-        return await explorer.run(work, request=request)
+    add_view_routes(app, explorer)
 
     @app.post("/api/albedo")
     async def albedo(req: Albedo, request: Request):
@@ -331,13 +278,21 @@ def create_app(sources=(), variant: str | None = None, host: str = "127.0.0.1", 
     async def sphere(req: Sphere, request: Request):
         render.check_image_args(req.width, req.spp)      # before it queues
 
+        direction = (None if req.light_theta_deg is None
+                     else render.light_direction(req.light_theta_deg, req.light_phi_deg))
+
         def work():
             bsdf = explorer.renderable(req.model, req.params)
-            return render.sphere_image(explorer.scenes, bsdf, req.light, req.width, req.spp, req.seed)
+            return render.sphere_image(explorer.scenes, bsdf, req.light, req.width, req.spp, req.seed,
+                                       direction)
         # The fast first image is what a user waits for; a refined one may wait its turn.
         fast = req.spp <= render.FAST_SPP
-        return png_response(await explorer.run(work, priority=URGENT if fast else BACKGROUND,
-                                               request=request))
+        image = await explorer.run(work, priority=URGENT if fast else BACKGROUND, request=request)
+        if req.format == "exr":
+            return Response(render.exr(image, req.exposure), media_type="image/x-exr",
+                            headers={"Cache-Control": "no-store",
+                                     "Content-Disposition": 'attachment; filename="sphere.exr"'})
+        return png_response(image, exposure=req.exposure)
 
     @app.post("/api/difference")
     async def difference(req: Difference, request: Request):

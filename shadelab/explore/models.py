@@ -108,12 +108,22 @@ def control_kind(p, value=None) -> str | None:
     return None
 
 
+# A texture is a colour where its meaning is one (a reflectance, a base colour, a lobe's
+# weight k_s) and gets a tint; the others (roughness, phong's exponent) are scalar maps.
+_COLOUR_NAME = re.compile(r"(color|colour|reflectance|_ks)$")
+
+
+def is_colour(p, value=None) -> bool:
+    return isinstance(value, (list, tuple)) or bool(_COLOUR_NAME.search(p.name))
+
+
 def _finite(x):
     return None if x is None or not math.isfinite(float(x)) else float(x)
 
 
 def control(p, default=None) -> dict:
-    """The JSON of one control: {name, kind, min, max, default, choices, doc}."""
+    """The JSON of one control: {name, kind, min, max, default, choices, doc, colour}
+    (colour: a texture that takes a tint)."""
     value = p.default if default is None else default
     if isinstance(value, dict):
         value = list(value["value"])
@@ -121,7 +131,8 @@ def control(p, default=None) -> dict:
     number = kind != "choice"
     return {"name": p.name, "kind": kind, "min": _finite(p.low) if number else None,
             "max": _finite(p.high) if number else None, "low_open": bool(getattr(p, "low_open", False)),
-            "default": value, "choices": list(p.choices), "doc": p.doc}
+            "default": value, "choices": list(p.choices), "doc": p.doc,
+            "colour": kind == "texture" and is_colour(p, value)}
 
 
 # --- materials ------------------------------------------------------------------------
@@ -147,10 +158,27 @@ class Material:
     def controls(self):
         return [p for p in self.params if control_kind(p, self.defaults.get(p.name)) is not None]
 
+    @property
+    def templates(self) -> list:
+        """The repeated lobe's declarations ("lobe{i}_ks") that have a control, if any."""
+        if self.plugin is None:
+            return []
+        return [p for p in plugin_declarations(self.plugin) if "{i}" in p.name and control_kind(p) is not None]
+
+    @property
+    def lobes(self) -> int:
+        """The number of lobes the material starts with (0 without repeated lobes)."""
+        return len({m.group(1) for p in self.controls if (m := _LOBE_INDEX.match(p.name))})
+
     def describe(self) -> dict:
-        return {"name": self.name, "plugin": self.plugin,
-                "params": [control(p, self.defaults.get(p.name)) for p in self.controls],
-                "renders": self.plugin is not None or is_bsdf(self.fixed)}
+        from shadelab.batch import MAX_LOBES
+        out = {"name": self.name, "plugin": self.plugin,
+               "params": [control(p, self.defaults.get(p.name)) for p in self.controls],
+               "renders": self.plugin is not None or is_bsdf(self.fixed)}
+        if self.templates:
+            out["lobes"] = {"count": self.lobes, "max": MAX_LOBES,
+                            "template": [control(p) for p in self.templates]}
+        return out
 
 
 def is_bsdf(obj):
@@ -256,20 +284,40 @@ def _template(plugin, name):
 # --- request values -------------------------------------------------------------------
 
 def check_values(material: Material, given: dict | None) -> dict:
-    """The material's defaults updated with ``given``; every value checked against its declaration."""
-    given = given or {}
-    if not isinstance(given, dict):
+    """The material's defaults updated with ``given``; every value checked against its declaration.
+
+    A plugin with repeated lobes (lafortune) takes ``"lobes": k`` (1 to MAX_LOBES): lobes 0 to
+    k - 1, each field given or else the material's value or the declaration's starting value.
+    """
+    if not isinstance(given, (dict, type(None))):
         raise ShadelabError("params must be an object {name: value}")
+    given = dict(given or {})
     controls = {p.name: p for p in material.controls}
+    if "lobes" in given:
+        controls = _lobe_controls(material, controls, given.pop("lobes"))
     unknown = sorted(set(given) - set(controls))
     if unknown:
         names = ", ".join(controls) or "none"
         raise ShadelabError(f"{material.name} has no parameter '{unknown[0]}'; its parameters: {names}")
     values = {}
     for name, p in controls.items():
-        value = given.get(name, material.defaults.get(name))
+        value = given.get(name, material.defaults.get(name, p.default))
         values[name] = _checked(p, value)
     return values
+
+
+def _lobe_controls(material, controls, lobes):
+    from shadelab.batch import MAX_LOBES
+    if not material.templates:
+        raise ShadelabError(f"{material.name} has no repeated lobes: 'lobes' is not one of its parameters")
+    if isinstance(lobes, bool) or not isinstance(lobes, int) or not 1 <= lobes <= MAX_LOBES:
+        raise ShadelabError(f"lobes = {lobes!r}: give a whole number from 1 to {MAX_LOBES} "
+                            "(shadelab fit's cap)")
+    kept = {n: p for n, p in controls.items() if not (m := _LOBE_INDEX.match(n)) or int(m.group(1)) < lobes}
+    for i in range(lobes):
+        for t in material.templates:
+            kept.setdefault(t.name.format(i=i), _renamed(t, t.name.format(i=i)))
+    return kept
 
 
 def _checked(p, value):
@@ -295,9 +343,8 @@ def _checked(p, value):
 def plugin_dict(material: Material, values: dict) -> dict:
     """The ``mi.load_dict`` dict of a material with checked values (colours as RGB)."""
     out = {"type": material.plugin}
-    for p in material.controls:
-        v = values[p.name]
-        out[p.name] = {"type": "rgb", "value": list(v)} if isinstance(v, list) else v
+    for name, v in values.items():
+        out[name] = {"type": "rgb", "value": list(v)} if isinstance(v, list) else v
     return out
 
 
@@ -305,7 +352,7 @@ def to_xml(material: Material, values: dict) -> str:
     """The current material as a Mitsuba ``<bsdf>`` snippet that loads with the values set."""
     if material.plugin is None:
         return material.xml
-    return bsdf_xml(material.plugin, {p.name: values[p.name] for p in material.controls})
+    return bsdf_xml(material.plugin, dict(values))
 
 
 # --- loaded BSDFs, updated in place -------------------------------------------------
@@ -334,6 +381,8 @@ class BSDFCache:
             changed = {k: v for k, v in values.items() if v != old.get(k)}
             # A float that becomes one value per channel (or back) changes the texture's type.
             reshaped = any(isinstance(v, list) != isinstance(old.get(k), list) for k, v in changed.items())
+            if set(values) != set(old):       # a lobe added or removed: the plugin's structure
+                changed, reshaped = dict(values), True
             if not changed:
                 self._items.move_to_end(material.name)
                 return bsdf
@@ -400,38 +449,7 @@ def brdf_function(bsdf):
     return bsdf_function(bsdf)
 
 
-# --- views ------------------------------------------------------------------------------
-
-def incidence_slice(f, theta_i_deg: float, n: int):
-    """The BRDF in the plane of incidence: theta_o in (-90, 90) degrees, n cell centres.
-
-    wi = (sin theta_i, 0, cos theta_i); wo = (-sin theta_o, 0, cos theta_o), so positive
-    theta_o lies on the mirror side and the specular peak sits at theta_o = theta_i.
-    Cell centres keep every wo strictly above the horizon.
-    """
-    theta_o = -90.0 + 180.0 * (np.arange(n) + 0.5) / n
-    ti, to = np.radians(theta_i_deg), np.radians(theta_o)
-    wi = np.tile([np.sin(ti), 0.0, np.cos(ti)], (n, 1))
-    wo = np.stack([-np.sin(to), np.zeros(n), np.cos(to)], axis=1)
-    return theta_o, np.asarray(f(wi, wo), dtype=np.float64)
-
-
-def lobe_surface(f, theta_i_deg: float, n_theta: int, n_phi: int):
-    """The 3D lobe for the current incidence: points f_lum(wi, wo) wo over the hemisphere of wo.
-
-    Returns x, y, z (n_theta x n_phi) and the radius (luminance of f), with wo's azimuth
-    measured from the mirror direction, as in the slice.
-    """
-    theta = np.radians(90.0) * np.arange(n_theta) / max(n_theta - 1, 1) * 0.999
-    phi = 2.0 * np.pi * np.arange(n_phi) / max(n_phi - 1, 1)
-    t, ph = np.meshgrid(theta, phi, indexing="ij")
-    wo = np.stack([-np.sin(t) * np.cos(ph), -np.sin(t) * np.sin(ph), np.cos(t)], axis=-1).reshape(-1, 3)
-    ti = np.radians(theta_i_deg)
-    wi = np.tile([np.sin(ti), 0.0, np.cos(ti)], (len(wo), 1))
-    rgb = np.nan_to_num(np.asarray(f(wi, wo), dtype=np.float64))
-    r = (rgb @ np.array([0.212671, 0.715160, 0.072169])).reshape(t.shape)   # linear sRGB Y
-    return [r * wo[:, k].reshape(t.shape) for k in range(3)], r
-
+# --- the albedo (sampled, not a view of f) --------------------------------------------
 
 def directional_albedo(bsdf, n_theta: int = 46, spp: int = 4096, seed: int = 0):
     """rho(theta_i) = integral f cos(theta_o) dwo, per channel, for theta_i in [0, 90) degrees:

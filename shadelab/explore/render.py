@@ -31,6 +31,41 @@ FAST_SPP = 8          # a sphere at most this many spp is a first, fast image: s
 # and anisotropic terms (lafortune's cx, disney's anisotropic) would not show.
 _CAMERA = {"origin": [0.0, -4.0, 0.0], "target": [0.0, 0.0, 0.0], "up": [0.0, 0.0, 1.0]}
 _KEY_POSITION = [2.5, -3.5, 2.5]
+_KEY_DISTANCE = float(np.linalg.norm(_KEY_POSITION))
+MAX_EXPOSURE = 10.0   # stops either way
+
+
+def light_direction(theta_deg: float, phi_deg: float) -> np.ndarray:
+    """The unit direction towards the light at (theta, phi) about the view direction, as
+    BRDF Explorer's lit sphere: theta from the direction towards the camera (-y), phi from
+    the image's right (+x) towards its top (+z). theta = 0 lights the sphere from the camera."""
+    t, p = np.radians(theta_deg), np.radians(phi_deg)
+    return np.array([np.sin(t) * np.cos(p), -np.cos(t), np.sin(t) * np.sin(p)])
+
+
+def _place_light(scene, kind: str, direction) -> None:
+    """Move the scene's point or directional light to ``direction`` (None: the key light),
+    through its traversed parameters (opaque, so no kernel is compiled for a new place)."""
+    import drjit as dr
+    import mitsuba as mi
+    if kind == "studio":
+        return
+    towards = (np.asarray(_KEY_POSITION) / _KEY_DISTANCE if direction is None
+               else np.asarray(direction, dtype=np.float64))
+    params = mi.traverse(scene)
+    if kind == "point":
+        position = mi.Point3f(*(float(c) for c in _KEY_DISTANCE * towards))
+        dr.make_opaque(position)
+        params["light.position"] = position
+    else:
+        # A directional light shines along its to_world's +z: from the light to the scene.
+        params["light.to_world"] = mi.Transform4f().look_at(
+            origin=[0, 0, 0], target=(-towards).tolist(), up=_up_for(-towards))
+    params.update()
+
+
+def _up_for(axis) -> list:
+    return [1.0, 0.0, 0.0] if abs(axis[2]) > 0.99 else [0.0, 0.0, 1.0]
 
 
 def _light(kind: str) -> dict:
@@ -51,7 +86,8 @@ def _sensor(width: int, spp: int, fov: float = 32.0) -> dict:
     import mitsuba as mi
     return {"type": "perspective", "fov": fov, "to_world": mi.ScalarTransform4f().look_at(**_CAMERA),
             "sampler": {"type": "independent", "sample_count": spp},
-            "film": {"type": "hdrfilm", "width": width, "height": width, "rfilter": {"type": "box"}}}
+            "film": {"type": "hdrfilm", "width": width, "height": width, "rfilter": {"type": "box"},
+                     "pixel_format": "rgba"}}
 
 
 def check_image_args(width: int, spp: int) -> None:
@@ -82,8 +118,11 @@ class SceneCache:
         return entry
 
 
-def sphere_image(cache: SceneCache, bsdf, light: str, width: int, spp: int, seed: int = 0) -> np.ndarray:
-    """A unit sphere with ``bsdf`` (a loaded plugin) under one light: linear RGB, width x width."""
+def sphere_image(cache: SceneCache, bsdf, light: str, width: int, spp: int, seed: int = 0,
+                 direction=None) -> np.ndarray:
+    """A unit sphere with ``bsdf`` (a loaded plugin) under one light: linear RGBA, width x
+    width (alpha 0 off the sphere). ``direction``: towards the point or directional light
+    (light_direction), default the key light up, right and in front."""
     import mitsuba as mi
 
     check_image_args(width, spp)
@@ -97,6 +136,7 @@ def sphere_image(cache: SceneCache, bsdf, light: str, width: int, spp: int, seed
 
     # The BSDF object itself is in the key (not its id, which a new object could reuse).
     scene = cache.get(("sphere", bsdf, light, width), build)
+    _place_light(scene, light, direction)
     return np.array(mi.render(scene, spp=spp, seed=seed))
 
 
@@ -122,13 +162,31 @@ def tessellated_image(cache: SceneCache, bsdf, n: int, shading: str, width: int,
     return np.array(mi.render(scene, spp=spp))
 
 
-def png(linear: np.ndarray) -> bytes:
-    """sRGB 8-bit PNG bytes of a linear image (shadelab.imageio's display tone map)."""
+def png(linear: np.ndarray, exposure: float = 0.0) -> bytes:
+    """sRGB 8-bit PNG bytes of a linear image times 2^exposure (shadelab.imageio's display
+    tone map); a fourth channel is kept as the PNG's alpha, so a page shows the silhouette."""
     from PIL import Image
     from shadelab.imageio import to_srgb8
+    rgb = to_srgb8(linear[..., :3] * 2.0 ** exposure)
+    if linear.shape[-1] == 4:
+        alpha = np.clip(np.round(255 * linear[..., 3:4]), 0, 255).astype(np.uint8)
+        rgb = np.concatenate([rgb, alpha], axis=-1)
     buffer = io.BytesIO()
-    Image.fromarray(to_srgb8(linear[..., :3])).save(buffer, format="PNG", compress_level=1)
+    Image.fromarray(rgb).save(buffer, format="PNG", compress_level=1)
     return buffer.getvalue()
+
+
+def exr(linear: np.ndarray, exposure: float = 0.0) -> bytes:
+    """OpenEXR bytes (float32, RGB or RGBA) of a linear image times 2^exposure (alpha as is)."""
+    import tempfile
+    import mitsuba as mi
+    image = np.array(linear, dtype=np.float32)
+    image[..., :3] *= 2.0 ** exposure
+    with tempfile.TemporaryDirectory(prefix="shadelab-exr-") as folder:
+        path = os.path.join(folder, "sphere.exr")
+        mi.Bitmap(image, mi.Bitmap.PixelFormat.RGBA if image.shape[-1] == 4 else mi.Bitmap.PixelFormat.RGB).write(path)
+        with open(path, "rb") as f:
+            return f.read()
 
 
 def difference(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -184,4 +242,27 @@ def ies_polar(text: str, where: str) -> dict:
     return {"name": where, "vertical_deg": photometry.vertical.tolist(),
             "horizontal_deg": photometry.horizontal.tolist(),
             "candela": photometry.candela.tolist(), "symmetry": photometry.symmetry,
-            "lumens": photometry.lumens}
+            "lumens": photometry.lumens, "photometric_type": photometry.photometric_type,
+            "planes": ies_planes(photometry)}
+
+
+def ies_planes(photometry) -> list[dict]:
+    """Each horizontal plane of a type C table whole, as a polar plot draws it: the angle from
+    the nadir, positive on plane h (0 nadir .. 180 zenith) and negative on its other half,
+    h + 180, whose candela come from the symmetry-unfolded table of the goniometric plugin
+    (the values it emits). Types A and B: one half per plane, as measured."""
+    from shadelab.plugins.emitters.goniometric import full_table
+    vertical = np.asarray(photometry.vertical, dtype=np.float64)
+    rows = np.asarray(photometry.candela, dtype=np.float64)
+    if photometry.photometric_type != "C":
+        return [{"horizontal_deg": float(h), "angle_deg": vertical.tolist(), "candela": row.tolist()}
+                for h, row in zip(photometry.horizontal, rows)]
+    theta, phi, values = full_table(photometry)
+    out = []
+    for h, row in zip(photometry.horizontal, rows):
+        other = (float(h) + 180.0) % 360.0
+        opposite = np.array([np.interp(other, phi, values[:, k]) for k in range(len(theta))])
+        out.append({"horizontal_deg": float(h), "opposite_deg": other,
+                    "angle_deg": (-theta[::-1]).tolist() + vertical.tolist(),
+                    "candela": opposite[::-1].tolist() + row.tolist()})
+    return out
