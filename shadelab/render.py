@@ -4,6 +4,11 @@ A render is split into passes of at most ``pass_spp`` samples per pixel, each wi
 own seed, and the pass images are averaged with their spp as weights (the film already
 normalises each pass by its filter weights, so this is the same estimator as one long
 render). Passes let a long render show a progress bar and keep memory bounded.
+
+Even and odd passes are summed apart, as the two independent halves that estimate the
+image's error (shadelab/accuracy/estimate.py has the formula); a render of one pass of
+2 spp or more is split in two for it, and one of 1 spp has no estimate (``error`` None).
+Keeping the halves apart costs one more image-sized buffer, not one more sample.
 """
 from __future__ import annotations
 
@@ -24,6 +29,12 @@ class RenderResult:
     passes: int
     width: int
     height: int
+    error: float | None = None           # estimated relative RMSE (shadelab.accuracy.estimate)
+    pixel_error: np.ndarray | None = None  # H x W estimated RMSE of each pixel (mean of channels)
+    pixel_spp: np.ndarray | None = None    # H x W samples of each pixel (adaptive renders vary)
+    note: str = ""                       # what --error reached and cost, for the summary line
+    reached: bool | None = None          # --error: whether the target was reached (None: no target)
+    prediction: object = None            # --error: shadelab.accuracy.target.Prediction of the first round
 
 
 def pass_sizes(spp: int, pass_spp: int) -> list[int]:
@@ -46,12 +57,13 @@ def render(scene, spp: int | None = None, seed: int = 0, pass_spp: int = 16,
     its own integrator or ``integrator`` (the effects plan's)."""
     import drjit as dr
     import mitsuba as mi
+    from .accuracy.estimate import GroupSums
 
     sensor_obj = scene.sensors()[sensor]
     spp = spp or sensor_obj.sampler().sample_count()
-    pass_spp = max(1, pass_spp)
+    pass_spp = max(1, min(pass_spp, -(-spp // 2)))    # two passes at least, for two halves
     count = pass_count(spp, pass_spp)
-    accum, bar = None, None
+    halves, bar = None, None
     start = time.perf_counter()
     for i in range(count):
         n = pass_size(spp, pass_spp, i)
@@ -62,10 +74,10 @@ def render(scene, spp: int | None = None, seed: int = 0, pass_spp: int = 16,
         dr.eval(img)
         img = np.array(img, dtype=np.float64)
         img *= n                                 # in place: one float64 copy at a time
-        if accum is None:
-            accum = img
-        else:
-            accum += img
+        if halves is None:
+            halves = GroupSums(*img.shape, groups=2)
+        halves.add(i % 2, img, n)
+        del img
         elapsed = time.perf_counter() - start
         if bar is None and i + 1 < count:
             predicted = elapsed / (i + 1) * count
@@ -78,15 +90,28 @@ def render(scene, spp: int | None = None, seed: int = 0, pass_spp: int = 16,
     if bar is not None:
         bar.close()
     seconds = time.perf_counter() - start
-    image = (accum / spp).astype(np.float32)
+    image = halves.image()
+    variance = halves.variance()
     h, w = image.shape[:2]
-    return RenderResult(image, spp, seconds, count, w, h)
+    return RenderResult(image.astype(np.float32), spp, seconds, count, w, h,
+                        error=halves.error(image=image),
+                        pixel_error=None if variance is None else np.sqrt(variance.mean(axis=2)))
+
+
+def format_error(error: float | None) -> str:
+    """The summary line's token: ``error 0.83%`` (two significant digits), or ``error unknown``."""
+    if error is None or not np.isfinite(error):
+        return "error unknown"
+    percent = 100.0 * error
+    return f"error {percent:.0f}%" if percent >= 10 else f"error {percent:.2g}%"
 
 
 def summary_line(name: str, result: RenderResult, variant: str, outputs=()) -> str:
     import drjit as dr
     line = (f"{name}: {result.width}x{result.height}, {result.spp} spp, {variant}, "
-            f"{dr.thread_count()} threads, {result.seconds:.2f} s")
+            f"{dr.thread_count()} threads, {result.seconds:.2f} s, {format_error(result.error)}")
+    if result.note:
+        line += f" ({result.note})"
     if outputs:
         line += " -> " + ", ".join(outputs)
     return line

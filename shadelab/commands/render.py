@@ -8,10 +8,21 @@ gets the scene's name inside it. The outputs of one render are committed as a un
 By default the effects planner (shadelab/planner/) runs first: the scene is rendered with
 only the light transport it can show, and the summary line names every reduction. ``--full``
 renders exactly what the scene file says.
+
+Every summary line states the render's estimated error (``error 0.83%``: relative RMSE from
+two independent halves of the passes, shadelab/accuracy/estimate.py). ``--error E`` renders
+until that estimate reaches E (shadelab/accuracy/target.py), adaptively where the scene's
+integrator and film allow it; a target that the caps stop short of exits with status
+``NOT_REACHED`` (3).
 """
 from __future__ import annotations
 
 import os
+
+import argparse
+import math
+
+import shadelab
 
 from .. import imageio, memory, planner, render as pipeline, scenes, validate
 from ..errors import ShadelabError
@@ -20,6 +31,30 @@ from .options import (UINT32_MAX, activate, add_plan_arguments, add_scene_argume
 
 NAME = "render"
 HELP = "render a scene (XML, Python or shipped name) to EXR and PNG"
+NOT_REACHED = 3        # exit status: --error's target not reached within --max-spp / --max-time
+
+
+def error_target(text: str) -> float:
+    """An argparse type: a relative RMSE in (0, 1]."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a number") from None
+    if not (math.isfinite(value) and 0 < value <= 1):
+        raise argparse.ArgumentTypeError(f"'{text}' must be a relative error above 0 and at most 1 "
+                                         "(0.01 is 1%)")
+    return value
+
+
+def time_limit(text: str) -> float:
+    """An argparse type: seconds, finite and not negative."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a number of seconds") from None
+    if not (math.isfinite(value) and value >= 0):
+        raise argparse.ArgumentTypeError(f"'{text}' must be a finite number of seconds, 0 or more")
+    return value
 
 
 def add_arguments(parser) -> None:
@@ -37,6 +72,23 @@ def add_arguments(parser) -> None:
     parser.add_argument("--deferred", action="store_true",
                         help="deferred shading: a G-buffer pass, then local lighting per pixel; "
                              "also writes the G-buffer layers (OUT_gbuffer.exr and pictures)")
+    accuracy = parser.add_argument_group(
+        "accuracy (shadelab.accuracy): every render prints its estimated error; these render to one")
+    accuracy.add_argument("--error", type=error_target, metavar="E",
+                          help="render until the estimated relative RMSE is at most E (0.01 = 1%%); "
+                               "the scene's spp is then ignored; exit status 3 if a cap stops it first")
+    accuracy.add_argument("--max-spp", type=bounded_int(1, UINT32_MAX), metavar="N",
+                          help="with --error: at most N samples per pixel (default 65536); "
+                               "--spp N with --error means the same")
+    accuracy.add_argument("--max-time", type=time_limit, metavar="S",
+                          help="with --error: start no round of passes that would end after S seconds "
+                               "(the first round always runs); the first cap reached stops the render")
+    accuracy.add_argument("--uniform", action="store_true",
+                          help="with --error: every pixel gets every sample (default: adaptive, where the "
+                               "integrator and film allow it)")
+    accuracy.add_argument("--aovs", action="store_true",
+                          help="also write each pixel's estimated error (RMSE) and spp as EXR channels "
+                               "error.Y and spp.Y of OUT.exr")
     sweep = parser.add_argument_group("sweep (shadelab.sweep): every combination, on Dask, -o is a folder")
     sweep.add_argument("--sweep", action="append", metavar="NAME=V1,V2,...",
                        help="render each value of a scene parameter (as -D sets it); repeat to combine")
@@ -78,11 +130,16 @@ def load_for_render(args, defines) -> tuple[object, object, str, str]:
     """(scene, integrator to render it with or None for its own, variant, note for the
     summary line): planned unless --full. The planned integrator is loaded alone, so the
     scene is loaded once."""
+    planning = not (args.full or args.deferred)   # deferred shading replaces the integrator anyway
     with imageio.signals_deferred():           # never interrupt Dr.Jit's native imports
-        variant = activate(args)
-    imageio.check_interrupted()
-    if args.full or args.deferred:        # deferred shading replaces the integrator anyway
+        activate(args, variant=not planning)
+        if planning:                           # set once: the plan's variant, where the source tells it
+            shadelab.set_variant(planner.planned_variant(args.scene, defines, args.variant,
+                                                         not args.no_upgrade) or args.variant)
         import mitsuba as mi
+        variant = mi.variant()
+    imageio.check_interrupted()
+    if not planning:
         scene = scenes.load_scene(args.scene, defines)
         # A dict scene without one: Mitsuba's XML default.
         integrator = mi.load_dict({"type": "path"}) if scene.integrator() is None else None
@@ -103,6 +160,39 @@ def _render_deferred(scene, stem, args, spp):
     return pipeline.RenderResult(layers["image"], spp, seconds, 1, w, h), outputs
 
 
+def check_accuracy_options(args) -> None:
+    """--error's companions, before anything loads: each needs --error, --spp and --max-spp
+    say the same thing twice."""
+    if args.error is None:
+        for flag, value in (("--max-spp", args.max_spp), ("--max-time", args.max_time),
+                            ("--uniform", args.uniform or None)):
+            if value is not None:
+                raise ShadelabError(f"{flag} caps a render to an error target: add --error E (e.g. --error 0.01)")
+        return
+    if args.spp is not None and args.max_spp is not None:
+        raise ShadelabError("--spp with --error is the spp cap, and so is --max-spp: give one of them")
+    if args.deferred:
+        raise ShadelabError("--deferred renders one G-buffer pass and cannot render to an error; drop --error")
+
+
+def target_of(args):
+    from ..accuracy.target import DEFAULT_MAX_SPP, Target
+    return Target(args.error, max_spp=args.max_spp or args.spp or DEFAULT_MAX_SPP,
+                  max_time=args.max_time, adaptive=not args.uniform)
+
+
+def write_outputs(stem: str, result, aovs: bool) -> list[str]:
+    """OUT.exr and OUT.png, atomically; with ``aovs`` the EXR also has error.Y and spp.Y."""
+    if not aovs:
+        return list(imageio.write_image(stem, result.image))
+    import numpy as np
+    spp = result.pixel_spp if result.pixel_spp is not None else np.full(result.image.shape[:2], result.spp)
+    error = result.pixel_error if result.pixel_error is not None else np.full(result.image.shape[:2], np.nan)
+    exr = imageio.layers_writer(stem, {"": result.image, "error": error, "spp": spp})
+    png = imageio.image_writers(stem, result.image)[1]
+    return list(imageio.commit([exr, png]))
+
+
 def run(args) -> int:
     return run_interruptible(_run, args)
 
@@ -110,6 +200,7 @@ def run(args) -> int:
 def _run(args) -> int:
     defines = parse_defines(args.defines)
     resolution = parse_resolution(args.res)
+    check_accuracy_options(args)
     if args.sweep:
         from .. import sweep
         return sweep.run_command(args, defines, resolution)
@@ -126,6 +217,8 @@ def _run(args) -> int:
         if resolution:
             scenes.set_resolution(scene, *resolution)
         width, height, spp = render_size(scene, args, defines)
+        if args.error is not None:
+            spp = 1                          # the passes are sized by the target
         what = f"--res {args.res}" if resolution else f"{args.scene} ({width}x{height}, {spp} spp)"
         if args.deferred:
             spp = args.spp or 1
@@ -134,11 +227,17 @@ def _run(args) -> int:
             note = "deferred: " + note
         else:
             pass_spp = memory.passes_that_fit(width, height, spp, what=what)
-            result = pipeline.render(scene, spp=spp, seed=args.seed, pass_spp=pass_spp,
-                                     integrator=integrator)
-            outputs = imageio.write_image(stem, result.image)
+            if args.error is not None:
+                from ..accuracy.target import render_to_error
+                pass_spp = memory.passes_that_fit(width, height, 256, pass_spp=256, what=what)
+                result = render_to_error(scene, target_of(args), seed=args.seed, pass_spp=pass_spp,
+                                         integrator=integrator)
+            else:
+                result = pipeline.render(scene, spp=spp, seed=args.seed, pass_spp=pass_spp,
+                                         integrator=integrator)
+            outputs = write_outputs(stem, result, args.aovs)
         print(pipeline.summary_line(os.path.basename(stem), result, variant, outputs) + "; " + note)
     except imageio.Interrupted as e:
         e.written = e.written or list(outputs)
         raise
-    return 0
+    return NOT_REACHED if result.reached is False else 0

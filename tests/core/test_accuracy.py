@@ -1,0 +1,133 @@
+"""The error estimate (shadelab.accuracy), renders to an error target and adaptive sampling:
+the formula on synthetic samples, the printed estimate against references of 16x the spp on
+shipped scenes and matpreview, the pixel renderer against mi.render, and the CLI's flags."""
+import os
+
+import numpy as np
+import pytest
+
+from checks import DATA
+from shadelab import cli, imageio, render, scenes
+from shadelab.accuracy.estimate import DECIDE, REPORT, GroupSums, pixel_variance
+from shadelab.accuracy.target import Target, render_to_error
+from shadelab.report.measure import Reference
+
+TINY = os.path.join(DATA, "tiny.xml")
+CALIBRATION = (0.75, 1.33)          # measured / estimated relative RMSE, issue 24
+
+
+def run_cli(*args):
+    return cli.main([str(a) for a in args])
+
+
+def test_half_variance_is_unbiased_for_unequal_halves():
+    rng = np.random.default_rng(1)
+    n_a, n_b, trials = 3, 7, 40000
+    samples = rng.exponential(2.0, size=(trials, n_a + n_b))      # skewed, variance 4 per sample
+    a, b = samples[:, :n_a].mean(axis=1), samples[:, n_a:].mean(axis=1)
+    v = pixel_variance(a, b, n_a, n_b)
+    assert v.mean() == pytest.approx(4.0 / (n_a + n_b), rel=0.03)
+    assert samples.mean(axis=1).var() == pytest.approx(4.0 / (n_a + n_b), rel=0.03)
+
+
+def test_report_and_decision_pairings_are_uncorrelated():
+    rng = np.random.default_rng(2)
+    sums = GroupSums(200, 200, 1, 4)
+    for g in range(4):
+        sums.add(g, rng.normal(size=(200, 200, 1)) * 4, 4)
+    dec, rep = sums.variance(DECIDE).ravel(), sums.variance(REPORT).ravel()
+    assert abs(np.corrcoef(dec, rep)[0, 1]) < 0.02
+
+
+def test_single_pass_of_one_spp_has_no_estimate_and_two_spp_are_split():
+    import mitsuba as mi
+    scene = mi.load_file(TINY)
+    assert render.render(scene, spp=1).error is None
+    two = render.render(scene, spp=2, pass_spp=16)
+    assert two.passes == 2 and two.error > 0
+    assert render.format_error(None) == "error unknown"
+    assert render.format_error(0.00834) == "error 0.83%" and render.format_error(0.123) == "error 12%"
+
+
+def _shipped(name, w=40, h=30):
+    scene = scenes.load_scene(name)
+    scenes.set_resolution(scene, w, h)
+    return scene
+
+
+@pytest.mark.parametrize("name,spp", [("lights_area", 32), ("lights_ibl", 16)])
+def test_plain_render_estimate_matches_reference(name, spp):
+    scene = _shipped(name)
+    result = render.render(scene, spp=spp, seed=3)
+    ref = Reference(scene, 16 * spp)
+    ratio = ref.error(result.image.astype(np.float64)) / result.error
+    assert CALIBRATION[0] <= ratio <= CALIBRATION[1], ratio
+
+
+@pytest.mark.parametrize("adaptive", [False, True])
+def test_error_target_estimate_matches_reference(adaptive):
+    scene = _shipped("lights_area")
+    result = render_to_error(scene, Target(0.03, adaptive=adaptive), seed=5)
+    assert result.reached and result.error <= 0.036
+    ref = Reference(scene, 16 * result.spp, pass_spp=1024)
+    ratio = ref.error(result.image.astype(np.float64)) / result.error
+    assert CALIBRATION[0] <= ratio <= CALIBRATION[1], ratio
+    # the adaptive image is unbiased to well below its noise
+    bias = abs(result.image.mean() - ref.image.mean()) / ref.image.mean()
+    assert bias < result.error / 3
+
+
+def test_adaptive_on_matpreview_spends_fewer_samples_and_stays_honest():
+    from shadelab import data
+    if data.shared_path(*data.MATPREVIEW) is None:
+        pytest.skip(reason="matpreview is read from ../shared/data, which is absent")
+    scene, _ = data.load_matpreview({"type": "disney", "roughness": 0.15, "metallic": 1.0},
+                                    width=48, height=36)
+    result = render_to_error(scene, Target(0.1, adaptive=True), seed=1)
+    assert result.pixel_spp.mean() < 0.8 * result.pixel_spp.max()
+    ref = Reference(scene, 16 * result.spp, pass_spp=1024)
+    ratio = ref.error(result.image.astype(np.float64)) / result.error
+    assert CALIBRATION[0] <= ratio <= CALIBRATION[1], ratio
+
+
+def test_pixel_renderer_agrees_with_mi_render():
+    import mitsuba as mi
+    from shadelab.accuracy.pixels import PixelRenderer
+    scene = mi.load_file(TINY)
+    renderer = PixelRenderer(scene)
+    w, h = scene.sensors()[0].film().crop_size()
+    block = sum(renderer.render(np.arange(w * h), 64, k) for k in range(4))
+    ours = block[..., :3] / block[..., 3:]
+    theirs = np.mean([np.array(mi.render(scene, spp=64, seed=100 + k)) for k in range(4)], axis=0)
+    assert abs(ours.mean() - theirs.mean()) < 0.01 * theirs.mean()
+    # one pixel's samples reach only its filter's footprint (radius 2 for the Gaussian)
+    one = renderer.render(np.array([10 * w + 12]), 16, 7)[..., 3]
+    ys, xs = np.nonzero(one)
+    assert one[10, 12] > 0 and np.all(np.abs(ys - 10) <= 2) and np.all(np.abs(xs - 12) <= 2)
+
+
+def test_summary_line_states_the_error(tmp_path, capsys):
+    assert run_cli("render", TINY, "-o", tmp_path / "a", "--spp", 8) == 0
+    assert " error " in capsys.readouterr().out
+    assert run_cli("render", TINY, "-o", tmp_path / "b", "--spp", 1) == 0
+    assert "error unknown" in capsys.readouterr().out
+
+
+def test_error_target_not_reached_exits_3_and_says_so(tmp_path, capsys):
+    assert run_cli("render", TINY, "-o", tmp_path / "c", "--error", 0.001, "--max-spp", 32, "--aovs") == 3
+    out = capsys.readouterr().out
+    assert "NOT reached, stopped at --max-spp" in out and os.path.exists(tmp_path / "c.png")
+    import mitsuba as mi
+    channels = str(mi.Bitmap(str(tmp_path / "c.exr")))
+    assert "error.Y" in channels and "spp.Y" in channels
+
+
+@pytest.mark.parametrize("args", [["--error", "0"], ["--error", "-0.1"], ["--error", "nan"], ["--error", "1.5"],
+                                  ["--error", "0.1", "--max-spp", "0"], ["--error", "0.1", "--max-time", "-1"],
+                                  ["--max-spp", "8"], ["--error", "0.1", "--spp", "8", "--max-spp", "8"]])
+def test_bad_accuracy_options_are_one_line_before_loading(args, capsys):
+    with pytest.raises(SystemExit) as exc:        # argparse's refusals exit directly
+        raise SystemExit(run_cli("render", "no_such_scene.xml", *args))
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "not found" not in err
