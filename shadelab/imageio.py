@@ -311,7 +311,7 @@ def layers_writer(path: str, layers: dict[str, np.ndarray]):
     """The writer (see :func:`commit`) of several named float layers in one multi-layer EXR.
 
     Channel names follow the OpenEXR convention ``layer.R``; single-channel layers are
-    written as ``layer.Y``.
+    written as ``layer.Y``; the layer named "" is the default one (plain ``R``, ``G``, ``B``).
     """
     import mitsuba as mi
 
@@ -323,7 +323,7 @@ def layers_writer(path: str, layers: dict[str, np.ndarray]):
         if suffixes is None:
             raise ValueError(f"layer {name} has {data.shape[2]} channels; 1 to 4 are supported")
         arrays.append(data)
-        names += [f"{name}.{c}" for c in suffixes]
+        names += [f"{name}.{c}" if name else c for c in suffixes]
     stacked = np.ascontiguousarray(np.concatenate(arrays, axis=2))
     return _bitmap_writer(output_stem(path) + ".exr",
                           lambda: mi.Bitmap(stacked, mi.Bitmap.PixelFormat.MultiChannel, names))
