@@ -29,6 +29,22 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 
 
+def process_wall_times(argvs, runs: int) -> list[float]:
+    """The fastest wall time of ``runs`` runs of each ``shadelab`` command line (a new
+    process each: interpreter start, loading and kernel compilation included), the commands
+    taking turns so that load from other work falls on all of them alike."""
+    import subprocess
+    import sys
+    import time
+    best = [float("inf")] * len(argvs)
+    for _ in range(runs):
+        for i, argv in enumerate(argvs):
+            start = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "shadelab", *argv], check=True, capture_output=True)
+            best[i] = min(best[i], time.perf_counter() - start)
+    return best
+
+
 class Bench:
     """One benchmark run: its options, the comparison lines it printed and its output folder."""
 

@@ -48,7 +48,7 @@ import time
 import numpy as np
 
 import shadelab
-from _common import ROOT, Bench, best_times   # benchmarks/ is on sys.path when run as a script
+from _common import ROOT, Bench, best_times, process_wall_times   # benchmarks/ is on sys.path when run as a script
 
 TRIANGLES_PER_MESH = 2500
 
@@ -109,16 +109,9 @@ def cli_wall_times(path: str, folder: str, runs: int = 2) -> tuple[float, float]
     """(planned, --full) wall time of ``shadelab render`` in a new process each, the fastest
     of ``runs`` taking turns: what a user waits for, interpreter start and kernel
     compilation included."""
-    import subprocess
-    import sys
-    best = {"planned": float("inf"), "full": float("inf")}
-    for _ in range(runs):
-        for key, extra in (("full", ["--full"]), ("planned", [])):
-            start = time.perf_counter()
-            subprocess.run([sys.executable, "-m", "shadelab", "render", path, "-o",
-                            os.path.join(folder, key), *extra], check=True, capture_output=True)
-            best[key] = min(best[key], time.perf_counter() - start)
-    return best["planned"], best["full"]
+    full, planned = process_wall_times([["render", path, "-o", os.path.join(folder, "full"), "--full"],
+                                        ["render", path, "-o", os.path.join(folder, "planned")]], runs)
+    return planned, full
 
 
 def cost_section(bench: Bench) -> list[str]:

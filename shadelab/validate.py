@@ -27,6 +27,7 @@ import re
 import numpy as np
 
 from shadelab.plugins.params import Param, check_values, texture_values
+from shadelab.sampling import kronecker_points
 
 # Parameters of built-in emitters that hold emitted light or its scale: also >= 0.
 _RADIANT = ("intensity", "radiance", "irradiance", "scale", "data", "value", "power")
@@ -41,7 +42,7 @@ SPECTRAL_COEFFICIENTS = frozenset({
     ("BitmapTexture", "data"),             # texels (plus a scale channel when unbounded)
     ("EnvironmentMapEmitter", "data"),     # texels: three coefficients and a scale
 })
-_SAMPLE_UV = np.random.default_rng(3).random((256, 2))
+_SAMPLE_UV = kronecker_points(256, 2).T
 
 
 def _floats(value) -> np.ndarray | None:

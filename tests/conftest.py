@@ -21,6 +21,16 @@ def _in_tmp_dir(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
 
 
+@pytest.fixture(autouse=True)
+def _variant_restored():
+    """A test that renders through the CLI may leave the plan's variant active (a spectral
+    upgrade): the next test starts in llvm_ad_rgb whatever the order."""
+    yield
+    import mitsuba as mi
+    if mi.variant() != "llvm_ad_rgb":
+        shadelab.set_variant("llvm_ad_rgb")
+
+
 @pytest.fixture
 def variant():
     """Call ``variant("llvm_ad_spectral")`` inside a test; llvm_ad_rgb is restored after."""

@@ -111,15 +111,15 @@ def check_variant(variant: str | None) -> None:
                         f"available here: {names}")
 
 
-def activate(args) -> str:
-    """Apply --threads and --variant; returns the active variant."""
+def activate(args, variant: bool = True) -> str | None:
+    """Apply --threads and --variant; returns the active variant. ``variant=False`` checks
+    --variant but leaves setting it to the effects planner, which picks the scene's."""
     import shadelab
     check_variant(args.variant)
-    variant = shadelab.set_variant(args.variant)
     if args.threads:
         import drjit as dr
         dr.set_thread_count(args.threads)
-    return variant
+    return shadelab.set_variant(args.variant) if variant else None
 
 
 def check_output(path: str) -> None:

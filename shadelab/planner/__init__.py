@@ -58,4 +58,4 @@ from .rules import (Decision, IntegratorChange, Plan, choose_colour, decide,  # 
                     explicit_changes, interreflection, light_edges, shadows_needed,
                     topology_matters, variant_family)
 from .source import Source, as_dict, scan, spectral_in_dict, spectral_in_xml  # noqa: F401
-from .stage import Planned, UpgradeCost, pilot_cost, plan_scene, upgrade_cost  # noqa: F401
+from .stage import Planned, UpgradeCost, pilot_cost, plan_scene, planned_variant, upgrade_cost  # noqa: F401

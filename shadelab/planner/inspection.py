@@ -18,6 +18,7 @@ from collections import OrderedDict
 import numpy as np
 
 from .. import meshes
+from ..sampling import kronecker_points
 from .facts import INTEGRATOR_TYPES, PLANNED_TYPES, UNBOUNDED, EmitterFacts, IntegratorFacts, SceneFacts, ShapeFacts, SourceFacts
 from .rules import topology_matters
 
@@ -102,13 +103,25 @@ def _bsdf_lobes(bsdf) -> tuple[frozenset, bool]:
     return frozenset(lobes), has(mi.BSDFFlags.BackSide)
 
 
-def _probe_interaction(scene, lanes, u):
+def _interaction_at_uv(u):
+    """A surface interaction at random uv, both sides, random directions: no shape behind it."""
+    import drjit as dr
+    import mitsuba as mi
+    si = dr.zeros(mi.SurfaceInteraction3f, u.shape[1])
+    si.uv = mi.Point2f(u[0], u[1])
+    si.sh_frame = mi.Frame3f(mi.Vector3f(0, 0, 1))
+    si.n = mi.Normal3f(0, 0, 1)
+    return si
+
+
+def _interaction_on_shapes(scene, lanes, u):
     """Surface interactions on the shapes themselves (``lanes``: a shape index per lane),
-    at random points, both sides, random directions; and which lanes found the surface.
+    and which lanes found the surface.
 
     The points are sampled on each shape and found again by a ray along the normal (a lane
     counts where the ray finds that shape, not another in front of it), so the interaction
-    carries its shape, primitive and uv: a texture that reads the mesh (``mesh_attribute``: vertex colours) or its uv sees what a render sees.
+    carries its shape, primitive and uv: a texture that reads the mesh (``mesh_attribute``:
+    vertex colours) sees what a render sees.
     """
     import drjit as dr
     import mitsuba as mi
@@ -119,15 +132,8 @@ def _probe_interaction(scene, lanes, u):
         ps = shape.sample_position(0.0, mi.Point2f(u[0], u[1]))
         # An offset relative to the point's magnitude: above float32 rounding at any scale.
         offset = 1e-3 * dr.maximum(1.0, dr.max(dr.abs(ps.p)))
-        ray = mi.Ray3f(ps.p + ps.n * offset, -ps.n)
-        si = scene.ray_intersect(ray, mi.RayFlags.All, True)
-    found = np.array(si.is_valid() & (si.shape == shape), dtype=bool)
-    cos = 1.0 - u[2] * 2.0                   # both sides: two-sided and transmissive BSDFs
-    sin = np.sqrt(np.maximum(0.0, (1.0 - cos) * (1.0 + cos)))
-    si.wi = mi.Vector3f(sin * np.cos(2 * np.pi * u[3]), sin * np.sin(2 * np.pi * u[3]), cos)
-    if mi.is_spectral:
-        si.wavelengths, _ = mi.sample_rgb_spectrum(mi.Float(u[4]))
-    return si, found
+        si = scene.ray_intersect(mi.Ray3f(ps.p + ps.n * offset, -ps.n), mi.RayFlags.All, True)
+    return si, np.array(si.is_valid() & (si.shape == shape), dtype=bool)
 
 
 def _weights_black(weight) -> np.ndarray:
@@ -136,36 +142,56 @@ def _weights_black(weight) -> np.ndarray:
     return np.nan_to_num(np.array(weight)) <= 0.0
 
 
+def _probe(scene, indices, u, on_shapes: bool) -> list[bool]:
+    """One kernel: is each shape's BSDF black at every probe sample?"""
+    import drjit as dr
+    import mitsuba as mi
+    n = u.shape[1] // len(indices)
+    lanes = np.repeat(np.asarray(indices), n)
+    si, found = _interaction_on_shapes(scene, lanes, u) if on_shapes else (_interaction_at_uv(u), None)
+    cos = 1.0 - u[2] * 2.0                   # both sides: two-sided and transmissive BSDFs
+    sin = np.sqrt(np.maximum(0.0, (1.0 - cos) * (1.0 + cos)))
+    si.wi = mi.Vector3f(sin * np.cos(2 * np.pi * u[3]), sin * np.sin(2 * np.pi * u[3]), cos)
+    if mi.is_spectral:
+        si.wavelengths, _ = mi.sample_rgb_spectrum(mi.Float(u[4]))
+    bsdf = dr.gather(mi.BSDFPtr, scene.shapes_dr().bsdf(), mi.UInt32(lanes))
+    active = True if found is None else mi.Bool(found)
+    _, weight = bsdf.sample(mi.BSDFContext(), si, mi.Float(u[5]), mi.Point2f(u[4], u[5]), active)
+    black = _weights_black(weight)             # (channels, lanes): lanes run last
+    black = np.all(black.reshape(-1, len(lanes)), axis=0).reshape(len(indices), n)
+    if found is None:
+        return [bool(np.all(row)) for row in black]
+    # Black only on evidence: a shape whose surface no probe ray found (an instance, a
+    # degenerate mesh) is assumed to reflect, the answer that drops nothing.
+    return [bool(np.all(row) and hit.any()) for row, hit in zip(black, found.reshape(len(indices), n))]
+
+
 def bsdfs_black(scene, indices=None, n: int = PROBE_SAMPLES, seed: int = 7) -> list[bool]:
     """Per shape of ``scene`` (or per shape index in ``indices``): True when sampling its BSDF
     at random points, sides and directions never returns a weight.
 
     A probe rather than a rule per plugin: it works for every BSDF, textured or not (Mitsuba
     gives area-light shapes a black diffuse BSDF, which must not count as a reflector). All
-    shapes are probed in one kernel, a virtual call over the scene's BSDF pointers.
+    shapes are probed in one kernel, a virtual call over the scene's BSDF pointers, at
+    random uv; a BSDF that reflects there reflects. Those found black are probed again on
+    their shapes' own surfaces (a second, costlier kernel: sampling and tracing each shape),
+    since a texture that reads the mesh (``mesh_attribute``) is black without a shape.
     """
-    import drjit as dr
     import mitsuba as mi
     every = scene.shapes()
     indices = list(range(len(every))) if indices is None else list(indices)
     if not indices:
         return []
-    rng = np.random.default_rng(seed)
     if mi.variant().startswith("scalar"):
         # Scalar variants take one sample per call: probe a few, one by one.
-        rows = rng.random((64, 6))
+        rows = kronecker_points(64, 6, seed / 10).T
         return [_scalar_black(scene, every[i], rows) for i in indices]
-    u = np.tile(rng.random((6, n)), (1, len(indices)))
-    lanes = np.repeat(np.asarray(indices), n)
-    bsdf = dr.gather(mi.BSDFPtr, scene.shapes_dr().bsdf(), mi.UInt32(lanes))
-    si, found = _probe_interaction(scene, lanes, u)
-    _, weight = bsdf.sample(mi.BSDFContext(), si, mi.Float(u[5]), mi.Point2f(u[4], u[5]), found)
-    black = _weights_black(weight)             # (channels, lanes): lanes run last
-    black = np.all(black.reshape(-1, len(indices) * n), axis=0).reshape(len(indices), n)
-    found = found.reshape(len(indices), n)
-    # Black only on evidence: a shape whose surface no probe ray found (an instance, a
-    # degenerate mesh) is assumed to reflect, the answer that drops nothing.
-    return [bool(np.all(row) and hit.any()) for row, hit in zip(black, found)]
+    u = kronecker_points(n, 6, seed / 10)
+    black = dict(zip(indices, _probe(scene, indices, np.tile(u, (1, len(indices))), on_shapes=False)))
+    again = [i for i in indices if black[i]]
+    if again:
+        black.update(zip(again, _probe(scene, again, np.tile(u, (1, len(again))), on_shapes=True)))
+    return [black[i] for i in indices]
 
 
 def _scalar_probe_is_black(scene, shape, u) -> bool | None:

@@ -36,6 +36,20 @@ class Planned:
         return None if change is None else self.source.integrator(change)
 
 
+def planned_variant(spec: str, defines: dict | None = None, requested_variant: str | None = None,
+                    upgrade: bool = True) -> str | None:
+    """The variant the plan of an XML scene will use, read from its source alone (no
+    Mitsuba call), so that a caller can set it once, before planning; None for a Python
+    scene, whose ``scene()`` needs a variant to run."""
+    from ..variant import DEFAULT_VARIANT
+    source = Source(spec, defines)
+    if source.is_python:
+        return None
+    requested = requested_variant or DEFAULT_VARIANT
+    default = DEFAULT_VARIANT if requested.startswith("llvm_") else requested
+    return choose_colour(source.facts(), requested_variant, default, upgrade)[0]
+
+
 def plan_scene(spec: str, defines: dict | None = None, requested_variant: str | None = None,
                upgrade: bool = True) -> Planned:
     """Inspect and plan a scene file; switches to the planned variant (and registers plugins).
@@ -45,10 +59,13 @@ def plan_scene(spec: str, defines: dict | None = None, requested_variant: str | 
     from ..variant import DEFAULT_VARIANT
     start = time.perf_counter()
     source = Source(spec, defines)
-    if mi.variant() is None:
-        shadelab.set_variant(requested_variant)
+    if mi.variant() is None and source.is_python:
+        shadelab.set_variant(requested_variant)    # scene() may build Mitsuba objects
+    # An XML scene is read without Mitsuba, so the variant it needs is set once: a switch
+    # costs half a second (every plugin registered again).
     src = source.facts()
-    default = DEFAULT_VARIANT if mi.variant().startswith("llvm_") else mi.variant()
+    active = mi.variant() or requested_variant or DEFAULT_VARIANT
+    default = DEFAULT_VARIANT if active.startswith("llvm_") else active
     variant, _, _ = choose_colour(src, requested_variant, default, upgrade)
     if variant != mi.variant():
         shadelab.set_variant(variant)

@@ -81,6 +81,7 @@ def test_non_finite_values_are_refused(variant, name):
 
 def test_coefficients_are_named_by_class_and_variant(variant):
     """The table says where coefficients live; RGB variants hold none."""
+    variant("llvm_ad_rgb")
     emitter = mi.load_dict({"type": "area", "radiance": {"type": "rgb", "value": [1, 2, 3]}})
     node = mi.traverse(emitter).properties["radiance.value"][2]
     assert not validate.holds_coefficients(node, "radiance.value")
