@@ -5,7 +5,7 @@ PYTHON ?= python3
 VENV   ?= .venv
 BIN     = $(VENV)/bin
 
-.PHONY: setup demo test test-fast bench bench-full report scenes clean
+.PHONY: setup demo test test-fast bench bench-full report scenes docs clean
 
 setup: $(VENV)/.installed
 
@@ -41,5 +41,10 @@ report: setup
 scenes: setup
 	$(BIN)/shadelab scenes
 
+# The site (docs/site) into docs/_build/html, warnings as errors; tests/core/test_docs.py
+# runs the same build, so `make test` checks it too.
+docs: setup
+	$(BIN)/python -m sphinx -b html -W --keep-going -q docs/site docs/_build/html
+
 clean:
-	rm -rf out $(VENV) *.egg-info
+	rm -rf out docs/_build $(VENV) *.egg-info
