@@ -9,7 +9,7 @@ our code.
 - eval and pdf along the same 20 directions with the same parameters, given as Python lists
   (test05). principled's expected values there are its own first implementation's; disney's
   values are checked against principled evaluated live, through the documented differences
-  (README, "Remaining differences"): the clearcoat's 1 / (4 n.wi n.wo), the sheen's
+  (docs/site/guide/bsdfs.md, "Remaining differences"): the clearcoat's 1 / (4 n.wi n.wo), the sheen's
   (1 - spec_trans), and the pdf, which differs by design (another sampling mixture).
 """
 import drjit as dr

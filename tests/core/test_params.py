@@ -1,10 +1,9 @@
 """The parameter declarations (shadelab.plugins.params), the validator on every form Mitsuba
-accepts for a value, the README's generated tables, traverse's agreement with the
+accepts for a value, the site's generated tables, traverse's agreement with the
 declarations, Mitsuba 0.6 phong scenes, and the unwrapping of plugin errors."""
 from __future__ import annotations
 
 import dataclasses
-import os
 import re
 
 import drjit as dr
@@ -12,7 +11,6 @@ import mitsuba as mi
 import numpy as np
 import pytest
 
-from checks import REPOSITORY as ROOT
 import shadelab
 from shadelab import errors
 from shadelab.plugins import params
@@ -355,25 +353,17 @@ def test_specular_sampling_weight_is_the_share_of_specular_samples(weight):
     assert abs(share - weight) < 0.03
 
 
-# -- the README's tables -------------------------------------------------------------------
+# -- the tables of the plugin pages -------------------------------------------------------
 
-def test_readme_tables_are_up_to_date():
-    with open(os.path.join(ROOT, "README.md"), encoding="utf-8") as f:
-        text = f.read()
-    start = text.index(params.README_BEGIN)
-    end = text.index(params.README_END) + len(params.README_END)
-    assert text[start:end] == params.readme_tables(), \
-        "README parameter tables are stale: run `python -m shadelab.plugins.params`"
-
-
-def test_readme_tables_list_every_parameter_with_its_range():
-    tables = params.readme_tables()
+def test_parameter_tables_list_every_parameter_with_its_range():
     for plugin in PLUGIN_NAMES:
-        assert f"**`{plugin}`**" in tables
+        rows = params.parameter_table(plugin).splitlines()
+        assert len(rows) == 2 + len(params.declarations(plugin))
         for p in params.declarations(plugin):
-            row = next(line for line in tables.splitlines() if line.startswith(f"| `{p.name}` |")
+            row = next(line for line in rows if line.startswith(f"| `{p.name}` |")
                        and p.doc.replace("|", r"\|") in line)
             assert p.range_text() in row or "finite" in row
+            assert row.count(" | ") == 5, f"{plugin}.{p.name}: a cell splits the row"
 
 
 # -- unwrapping ----------------------------------------------------------------------------

@@ -3,7 +3,7 @@
 
 The page is driven through its data-testid hooks; a view counts as redrawn when its
 ``data-version`` goes up (the page stamps it after Plotly or the <img> finished). The
-first test also takes the README's screenshot: into docs/explore.png when
+first test also takes the explorer page's screenshot (docs/site/guide/explorer.md): into docs/explore.png when
 SHADELAB_UPDATE_SCREENSHOT=1, else into a temporary folder (a test run leaves the
 checkout as it was).
 """
@@ -110,7 +110,7 @@ def page(browser, server):
 
 
 def test_page_loads_with_no_console_errors_and_no_failed_requests(page, tmp_path):
-    """Runs first: the checks of the fresh page, then the README's screenshot."""
+    """Runs first: the checks of the fresh page, then the explorer page's screenshot."""
     models = page.page.eval_on_selector("[data-testid=model-select]", "s => [...s.options].map(o => o.value)")
     assert {"phong", "blinnphong", "lafortune", "disney", "principled",
             "fitted: rgl_golden_yellow_lafortune2"} <= set(models)
@@ -121,7 +121,7 @@ def test_page_loads_with_no_console_errors_and_no_failed_requests(page, tmp_path
     hosts = page.page.evaluate("[...document.querySelectorAll('script[src], link[href]')]"
                                ".map(e => new URL(e.src || e.href).host)")
     assert set(hosts) == {page.page.evaluate("location.host")}
-    # The README's screenshot: the fitted Lafortune with disney overlaid.
+    # The explorer page's screenshot: the fitted Lafortune with disney overlaid.
     page.page.select_option("[data-testid=model-select]", "fitted: rgl_golden_yellow_lafortune2")
     page.page.select_option("[data-testid=compare-select]", "disney")
     page.wait_idle()
