@@ -45,7 +45,40 @@ def set_variant(variant: str | None = None) -> str:
         raise ShadelabError(f"unknown variant '{chosen}': choose one of {', '.join(mi.variants())}")
     if warning:
         print(f"shadelab: warning: {warning}", file=sys.stderr)
-    mi.set_variant(chosen)
+    follow_mitsuba_variant()
+    mi.set_variant(chosen)            # a switch registers the plugins (the callback below)
+    register_plugins()                # no switch: registered once for this variant
+    return chosen
+
+
+_registered_for: str | None = None   # the variant the plugins were last registered for
+_following = False                   # whether Mitsuba calls _on_variant_change
+
+
+def register_plugins(force: bool = False) -> None:
+    """Register every shadelab plugin for Mitsuba's active variant, unless already done."""
+    global _registered_for
+    import mitsuba as mi
+    if mi.variant() is None or (mi.variant() == _registered_for and not force):
+        return
     from . import plugins
     plugins.register_all()
-    return chosen
+    _registered_for = mi.variant()
+
+
+def _on_variant_change(old: str | None, new: str | None) -> None:
+    if new is not None:
+        register_plugins(force=True)
+
+
+def follow_mitsuba_variant() -> None:
+    """From now on, every ``mi.set_variant`` (the user's own included) registers shadelab's
+    plugins for the new variant: their classes are bound to the variant of their import.
+    Registers them now when a variant is already active (``import shadelab`` after
+    ``mi.set_variant``). Mitsuba calls the callback only when the variant changes."""
+    global _following
+    import mitsuba as mi
+    if not _following:
+        mi.detail.add_variant_callback(_on_variant_change)
+        _following = True
+    register_plugins()
