@@ -21,14 +21,13 @@ sample of one pass, with the sizes read off the code (no allocation is made to f
   ``DEFERRED_SAMPLE_BYTES`` per sample, plus its numpy layers and pictures per pixel.
 - ``BASE_BYTES``: kernels, the scene and Python's own growth during a render.
 
-The estimate is compared with what the machine can give (``MemAvailable`` of /proc/meminfo,
-and a cgroup's memory.max where one is set); above it the render is refused in one line
+The estimate is compared with what the machine can give (psutil's ``available``, and a
+cgroup's memory.max where one is set: psutil does not read cgroups); above it the render is refused in one line
 that names the estimate and what to change.
 """
 from __future__ import annotations
 
 import math
-import os
 
 from .errors import ShadelabError
 
@@ -49,6 +48,7 @@ def estimate(width: int, height: int, spp_per_pass: int, deferred: bool = False)
 
 
 def _cgroup_free() -> int | None:
+    """What a cgroup v2 memory.max leaves; psutil reports the host's memory, not the cgroup's."""
     try:
         with open("/sys/fs/cgroup/memory.max") as f:
             limit = f.read().strip()
@@ -60,19 +60,10 @@ def _cgroup_free() -> int | None:
 
 
 def available() -> int:
-    """Bytes this process can still allocate without swapping: MemAvailable, or less
-    under a cgroup limit."""
-    free = None
-    try:
-        with open("/proc/meminfo") as f:
-            for line in f:
-                if line.startswith("MemAvailable:"):
-                    free = int(line.split()[1]) * 1024
-                    break
-    except OSError:
-        pass
-    if free is None:
-        free = os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    """Bytes this process can still allocate without swapping: psutil's ``available``
+    (MemAvailable on Linux, its equivalents on macOS and Windows), or less under a cgroup limit."""
+    import psutil
+    free = psutil.virtual_memory().available
     cgroup = _cgroup_free()
     return free if cgroup is None else min(free, cgroup)
 
