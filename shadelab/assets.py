@@ -164,6 +164,19 @@ def check_scene(path: str, defines: dict | None = None, scene_dict: dict | None 
 SELF_CHECKED = ("bsdf merl",)
 
 
+def check_measured(path: str, expect: str) -> None:
+    """ShadelabError (one line) unless ``path`` is a readable file of the format ``expect``
+    ("MERL", "tensor"): what a reader of measured data calls before it reads a byte."""
+    if not os.path.lexists(path):
+        raise ShadelabError(f"{path}: no such file")
+    try:
+        check_file(path, expect=expect)
+    except CorruptAsset as e:
+        if isinstance(e, LfsPointer):
+            raise asset_error(path, e) from None
+        raise ShadelabError(f"{path}: {e}") from None
+
+
 def check_file(path: str, kind: str | None = None, expect: str | None = None) -> None:
     """Raise CorruptAsset when the file is no regular file, a Git LFS pointer, or (known by
     its content, else by its extension) empty, truncated or corrupt. ``kind``: the plugin

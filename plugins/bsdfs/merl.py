@@ -3,8 +3,8 @@
     f(wi, wo) = table[i_h(theta_h), i_d(theta_d), i_p(phi_d)]     (merl_math: Rusinkiewicz's
                                                                     angles, the reference bins)
 
-The ``.binary`` file (90 x 90 x 180 bins, RGB, shadelab.fit.merl's format) is read once, at
-load time, by ``shadelab.fit.load_merl``: a missing, truncated or wrong-header file is a
+The ``.binary`` file (90 x 90 x 180 bins, RGB, ``shadelab.merlfile``'s format) is read once, at
+load time, by ``shadelab.merlfile`` (checked by ``shadelab.assets``): a missing, truncated or wrong-header file is a
 one-line error naming it. Missing measurements (negative entries) read as 0. Like the data,
 the BSDF is one-sided: 0 unless both wi and wo are above the surface (wrap it in ``twosided``).
 
@@ -29,7 +29,7 @@ import mitsuba as mi
 import numpy as np
 
 from shadelab.errors import ShadelabError
-from shadelab.fit.merl import load_merl
+from shadelab import assets, merlfile
 from shadelab.plugins.params import Reader, declarations
 
 from . import merl_math
@@ -42,12 +42,13 @@ NAME = "merl"
 ALBEDO_STEPS = 2048
 
 
-def normal_albedo(table) -> np.ndarray:
-    """rho(0) = integral f(n, wo) cos(theta_o) dwo per channel, of a MERL table (numpy)."""
+def normal_albedo(values) -> np.ndarray:
+    """rho(0) = integral f(n, wo) cos(theta_o) dwo per channel, of a MERL table's values
+    (`shadelab.merlfile.read_values`, numpy)."""
     theta_o = (np.arange(ALBEDO_STEPS) + 0.5) / ALBEDO_STEPS * (np.pi / 2)
     wo = np.stack([np.sin(theta_o), np.zeros_like(theta_o), np.cos(theta_o)], axis=1)
     wi = np.tile([0.0, 0.0, 1.0], (ALBEDO_STEPS, 1))
-    f = np.nan_to_num(table(wi, wo))        # isotropic: at normal incidence f does not depend on phi_o
+    f = np.nan_to_num(merlfile.lookup(values, wi, wo))   # isotropic: at normal incidence f does not depend on phi_o
     weight = np.cos(theta_o) * np.sin(theta_o) * 2 * np.pi * (np.pi / 2) / ALBEDO_STEPS
     return (f * weight[:, None]).sum(axis=0)
 
@@ -67,18 +68,19 @@ class MERLBSDF(mi.BSDF):
             raise ShadelabError('merl: no table given; add <string name="filename" '
                                 'value="material.binary"/> (a MERL .binary BRDF)')
         self.filename = str(mi.file_resolver().resolve(filename))
-        if not os.path.exists(self.filename):       # a FIFO is load_merl's to refuse
+        if not os.path.exists(self.filename):       # a FIFO is check_measured's to refuse
             raise ShadelabError(f"merl: filename = {filename}: no such file; give a MERL .binary "
                                 "table (a relative path is looked up next to the scene)")
         try:
-            measured = load_merl(self.filename)
+            assets.check_measured(self.filename, "MERL")
         except ShadelabError as e:
             # "merl: filename = ...": the CLI then points at the parameter's line of the XML.
             problem = str(e).removeprefix(f"{self.filename}: ")
             where = "" if self.filename == filename else f" ({self.filename})"
             raise ShadelabError(f"merl: filename = {filename}{where}: {problem}") from None
-        self.m_table = merl_math.table(np.nan_to_num(measured.values, nan=0.0))
-        self.m_albedo = mi.Color3f(*(float(v) for v in normal_albedo(measured)))
+        values = merlfile.read_values(self.filename)
+        self.m_table = merl_math.table(np.nan_to_num(values, nan=0.0))
+        self.m_albedo = mi.Color3f(*(float(v) for v in normal_albedo(values)))
         self.m_components = [mi.BSDFFlags.DiffuseReflection | mi.BSDFFlags.FrontSide]
         self.m_flags = self.m_components[0]
 

@@ -84,9 +84,9 @@ def pilot_cost(planned: Planned, spp: int = PILOT_SPP) -> list[tuple[str, float]
     """Time per spp (ms) of the full configuration and after each reduction, on a small film.
 
     Each configuration renders the one loaded scene with its integrator; each time is the
-    fastest of two renders after a compiling one (`shadelab.report.measure.best_times`).
+    fastest of two renders after a compiling one (`shadelab.timing.best_times`).
     """
-    from ..report.measure import best_times, render
+    from ..timing import best_times, render
     scene = planned.scene
     full = IntegratorChange(type="path") if scene.integrator() is None else None
     configs = [("full", planned.integrator(full) if full else None)]
@@ -118,7 +118,7 @@ def _pilot_measure(scene, spp: int, integrator=None) -> tuple[float, float]:
     """(seconds per spp, relative RMSE of one render) on the pilot film: the error of one
     render is that of the difference of two independent ones over sqrt(2)."""
     from ..metrics import relative_rmse
-    from ..report.measure import best_times, render
+    from ..timing import best_times, render
     film = scene.sensors()[0].film()
     w, h = film.crop_size()
     scale = min(1.0, PILOT_MAX_SIDE / max(w, h))

@@ -6,7 +6,9 @@
   benchmarks import shadelab);
 - nothing outside a plugin folder imports a ``_private`` module of it;
 - the fitter (fit/) imports math modules, never a module that registers plugins (one that
-  defines ``PLUGINS``).
+  defines ``PLUGINS``);
+- the layers import one way, from the top down (`LAYERS`): every module belongs to one, and
+  imports only modules of its own layer or of layers below it.
 
 Each exception below names the file and why it is one; the lead removes it when the branch
 that fixes it is merged.
@@ -29,6 +31,33 @@ LONG_MODULES: dict[str, str] = {}
 SYS_PATH_EXCEPTIONS: dict[str, str] = {}
 # Import cycles, the set of modules of each with the reason it still is (none).
 CYCLE_EXCEPTIONS: dict[frozenset, str] = {}
+
+
+# The layers, bottom first, and the modules of each (a name and everything under it). The
+# package itself (``import shadelab``: set_variant, ShadelabError) sits on the plugins layer.
+LAYERS = [
+    ("core", ("shadelab.errors", "shadelab.imageio", "shadelab.assets", "shadelab.metrics",
+              "shadelab.data", "shadelab.memory", "shadelab.meshes", "shadelab.sampling",
+              "shadelab.tensorfile", "shadelab.merlfile", "shadelab.xmlscene", "shadelab.llvm",
+              "shadelab.timing")),
+    ("plugins", ("shadelab.plugins", "shadelab.variant", "shadelab")),
+    ("render", ("shadelab.scenes", "shadelab.validate", "shadelab.render", "shadelab.planner",
+                "shadelab.accuracy", "shadelab.deferred")),
+    ("fit", ("shadelab.fit",)),
+    ("apps", ("shadelab.cli", "shadelab.__main__", "shadelab.commands", "shadelab.explore",
+              "shadelab.report", "shadelab.batch", "shadelab.sweep", "shadelab.testing",
+              "shadelab.docgen")),
+]
+
+
+def layer_of(module: str) -> int | None:
+    """The index in LAYERS of the module's layer: the longest name that holds it."""
+    best = None
+    for i, (_, names) in enumerate(LAYERS):
+        for name in names:
+            if (module == name or module.startswith(name + ".")) and (best is None or len(name) > len(best[1])):
+                best = (i, name)
+    return None if best is None else best[0]
 
 
 def _python_files():
@@ -166,3 +195,19 @@ def test_the_fitter_imports_math_not_plugin_modules():
 def test_exceptions_name_real_files():
     missing = [rel for rel in (*SYS_PATH_EXCEPTIONS, *LONG_MODULES) if rel not in TREES]
     assert not missing, f"{missing} are listed as exceptions but do not exist: remove them"
+
+
+def test_every_module_has_a_layer():
+    homeless = sorted(m for m in MODULES if layer_of(m) is None)
+    assert not homeless, f"modules in no layer: {homeless}; add them to LAYERS (and the README's layout)"
+
+
+def test_layers_import_only_downward():
+    upward = []
+    for name, rel in MODULES.items():
+        here = layer_of(name)
+        for target in imports(rel):
+            there = layer_of(target)
+            if here is not None and there is not None and there > here:
+                upward.append(f"{rel} ({LAYERS[here][0]}) imports {target} ({LAYERS[there][0]})")
+    assert not upward, "layers import one way, from the top down: " + "; ".join(sorted(upward))
