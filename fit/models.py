@@ -389,6 +389,11 @@ class Disney(Model):
 
 
 MODELS = {"phong": Phong, "blinnphong": BlinnPhong, "lafortune": Lafortune, "disney": Disney}
+# The most Lafortune lobes a fit makes or reads (fit --lobes, fit-image --lobes, a batch's
+# lafortune:N, a fit JSON the explorer or --start loads): each lobe adds 4-10 parameters and
+# is traced into every kernel; beyond 8 a fit runs for minutes, and a file of 2000 lobes
+# kept the explorer's worker busy for 524 s.
+MAX_LOBES = 8
 
 
 def make_model(name, lobes=2, matrix="diagonal") -> Model:

@@ -169,12 +169,7 @@ def check_measured(path: str, expect: str) -> None:
     ("MERL", "tensor"): what a reader of measured data calls before it reads a byte."""
     if not os.path.lexists(path):
         raise ShadelabError(f"{path}: no such file")
-    try:
-        check_file(path, expect=expect)
-    except CorruptAsset as e:
-        if isinstance(e, LfsPointer):
-            raise asset_error(path, e) from None
-        raise ShadelabError(f"{path}: {e}") from None
+    check_path(path, expect=expect)
 
 
 def check_file(path: str, kind: str | None = None, expect: str | None = None) -> None:

@@ -48,9 +48,8 @@ from .errors import ShadelabError
 
 # Model names a batch accepts: the plugin, or lafortune:N (N lobes).
 PLAIN_MODELS = ("phong", "blinnphong", "disney")
-# The most Lafortune lobes the command line offers (fit --lobes, fit-image --lobes, --models
-# lafortune:N): each lobe adds 4-10 parameters, and beyond 8 a fit runs for minutes.
-MAX_LOBES = 8
+# The lobe cap belongs to the fitter (shadelab.fit.models); named here for --models lafortune:N.
+from .fit.models import MAX_LOBES  # noqa: E402
 # Times Dask reruns a task that raised (fit_pair raises only MemoryError, the machine's want,
 # not the data's; a task whose worker died is rerun by the scheduler, see the docstring).
 RETRIES = 3
