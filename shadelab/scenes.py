@@ -131,6 +131,52 @@ def load_xml_text(text: str, folder: str, **parameters):
         mi.set_file_resolver(saved)
 
 
+# Where Mitsuba's XML parser was, and the property a refusal names (Mitsuba's own
+# 'Property "sample_count": ...', or a shadelab plugin's 'phong: exponent = ...').
+_XML_AT = re.compile(r"At (?P<file>.+?) \(line (?P<line>\d+), col \d+\): |^(?P<file2>\S+):(?P<line2>\d+): ")
+_REFUSED_PROPERTY = (re.compile(r'Property "(?P<name>\w+)"'), re.compile(r"\b\w+: (?P<name>\w+) = "))
+_XML_REFERENCE = re.compile(r'name\s*=\s*"(?P<prop>\w+)"\s+value\s*=\s*"[^"]*\$(?P<define>\w+)')
+
+
+def blame_define(path: str, defines: dict[str, str], message: str, text: str | None = None) -> str:
+    """The one line for a scene that failed to load, naming the -D option when a -D value is
+    what was refused: the property refused is set from that -D (``value="$spp"`` in XML),
+    or it carries the -D's name, or a Python scene() failed on the value itself. Otherwise
+    ``PATH: message``, as before."""
+    named = [m.group("name") for p in _REFUSED_PROPERTY for m in [p.search(message)] if m]
+    referenced = {}
+    if text is not None:
+        for m in _XML_REFERENCE.finditer(text):
+            referenced.setdefault(m.group("prop"), m.group("define"))
+    culprit = None
+    for prop in named:
+        if referenced.get(prop) in defines:
+            culprit = referenced[prop]
+        elif prop in defines:
+            culprit = prop
+        if culprit:
+            break
+    if culprit is None and text is None:        # a Python scene: its code used the value
+        culprit = next((k for k, v in defines.items() if str(v) and (f"'{v}'" in message or
+                                                                     f"= {v} " in message)), None)
+    if culprit is None:
+        return f"{path}: {message}"
+    at = _XML_AT.search(message)
+    where = f"{at.group('file') or at.group('file2')}:{at.group('line') or at.group('line2')}" if at else path
+    reason = _XML_AT.sub("", message)
+    return (f"-D {culprit}={defines[culprit]} is refused by {where}: {reason}; "
+            f"give -D {culprit} a value the scene accepts")
+
+
+def load_error(path: str, defines: dict[str, str], e: BaseException, text: str | None = None) -> ShadelabError:
+    """A scene's failed load as one line: a plugin's own refusal (unwrapped from Mitsuba's
+    traceback text) or Mitsuba's message, blaming the -D value where it is the cause."""
+    from .errors import unwrap_plugin_error
+    plugin = unwrap_plugin_error(e)
+    return ShadelabError(blame_define(path, defines, str(plugin) if plugin is not None else mitsuba_message(e),
+                                      text))
+
+
 def _load_xml(path: str, defines: dict[str, str]):
     import mitsuba as mi
     with open(path, encoding="utf-8", errors="replace") as f:
@@ -148,7 +194,7 @@ def _load_xml(path: str, defines: dict[str, str]):
             raise ShadelabError(f"{path}: unknown plugin type '{m.group(1)}' "
                                 f"({msg.split(': [')[0]}); use a Mitsuba built-in or a shadelab "
                                 f"plugin ({extra})") from None
-        raise ShadelabError(f"{path}: {msg}") from None
+        raise load_error(path, defines, e, text) from None
 
 
 def _coerce(value: str):
@@ -225,7 +271,10 @@ def scene_dict(path: str, defines: dict[str, str] | None = None) -> dict:
     except ShadelabError:
         raise
     except (Exception, SystemExit) as e:
-        raise user_code_error(path, e) from None
+        error = user_code_error(path, e)
+        blamed = blame_define(path, defines, str(e))
+        raise (error if blamed.startswith(f"{path}: ") else ShadelabError(
+            blamed.replace(f"refused by {path}:", f"refused by {str(error).split(': ')[0]}:"))) from None
 
 
 class SceneSource:
@@ -288,7 +337,7 @@ class SceneSource:
             try:
                 return mi.load_dict(_without_empty_meshes(tree, self.path))
             except Exception as e:
-                raise ShadelabError(f"{self.path}: {mitsuba_message(e)}") from None
+                raise load_error(self.path, self.defines, e) from None
         self._check_assets(None)
         if tree is None:
             return _load_xml(self.path, self.defines)
@@ -297,7 +346,9 @@ class SceneSource:
                                  os.path.dirname(os.path.abspath(self.path)),
                                  **{k: str(v) for k, v in self.defines.items()})
         except Exception as e:
-            raise ShadelabError(f"{self.path}: {mitsuba_message(e)}") from None
+            with open(self.path, encoding="utf-8", errors="replace") as f:
+                text = f.read()
+            raise load_error(self.path, self.defines, e, text) from None
 
 
 def _without_empty_meshes(d: dict, path: str) -> dict:
