@@ -66,6 +66,9 @@ class ImageFitResult(FitResult):
     # Median wall time of an Adam step (render, backward pass, update), a window's first
     # step apart (it may record the frozen step anew); 0 when no such step ran.
     step_seconds: float = 0.0
+    # Samples per pixel of the renders that give ``loss`` (the steps' own loss, at the fit's
+    # spp, adds their render noise: ``history`` is that noisier loss).
+    final_spp: int = 0
 
     def to_json(self) -> str:
         import json
@@ -365,7 +368,7 @@ def _descend(problem, run, starts, rng) -> list[tuple]:
                     _set_learning_rates(opt, problem, run.lr * run.decay ** ((it + 1) // WINDOW))
                 if run.bar is not None:
                     run.bar.update(1)
-                    run.bar.set_postfix(loss=f"{history[-1]:.4g}")
+                    run.bar.set_postfix({f"step loss at {run.spp} spp": f"{history[-1]:.4g}"})
                 if not np.isfinite(history[-1]):
                     break
         except RuntimeError as e:
@@ -384,6 +387,9 @@ def _descend(problem, run, starts, rng) -> list[tuple]:
         fitted = {key: dr.detach(v) for key, v in problem.values(opt).items()}
         problem.assign(fitted)
         final = _final_loss(problem, run.loss, run.integrator, problem.final_spp, run.seed)
+        if run.bar is not None:     # what the result will report, beside the noisy step loss
+            run.bar.set_postfix({f"step loss at {run.spp} spp": f"{history[-1]:.4g}" if history else "-",
+                                 f"loss at {problem.final_spp} spp": f"{final:.4g}"})
         ends.append((final, {key: type(v)(v) for key, v in fitted.items()}, history))
         k += 1
     return ends
@@ -482,7 +488,7 @@ def fit_image(scene, target, bsdf, model=None, params=None, lobes=2, spp=16, ite
     bar = None
     if progress:
         from tqdm import tqdm
-        bar = tqdm(total=descents * int(iterations), unit="it", leave=False,
+        bar = tqdm(total=descents * int(iterations), unit="step", leave=False,
                    desc=f"fit-image {problem.plugin if problem is not None else model}")
     run = _Run(loss, spp, iterations, seed, lr, integrator, frozen, bar)
     started = time.perf_counter()
@@ -511,6 +517,7 @@ def fit_image(scene, target, bsdf, model=None, params=None, lobes=2, spp=16, ite
     problem.assign(fitted)
     result = _result(problem, fitted, final, history, seconds, loss, restart_losses)
     result.step_seconds = float(np.median(run.step_times)) if run.step_times else 0.0
+    result.final_spp = int(problem.final_spp)
     return result
 
 

@@ -335,8 +335,9 @@ def _fit_from(m, objective, floor, nested_starts, refined, fresh, loss, iteratio
     bar = None
     if progress:
         from tqdm import tqdm
-        bar = tqdm(total=fresh * int(iterations) + (fresh + refined + 1) * int(refine_iterations),
-                   desc=f"fit {m.label}", unit="it", leave=False)
+        # No total: Adam and LM stop early, so any total (their caps) would be a false ETA.
+        # The bar counts the steps taken and names the start and the stage.
+        bar = tqdm(desc=f"fit {m.label}", unit="step", leave=False)
     start = time.perf_counter()
     step = adam_step(objective, iterations, window) if fresh > 0 else None
     best, polish, restart_losses = None, None, []
@@ -361,6 +362,9 @@ def _fit_from(m, objective, floor, nested_starts, refined, fresh, loss, iteratio
         runs += [(None, True) for _ in range(fresh)]
         for k, (theta, adam) in enumerate(runs):
             history, adam_steps, lm_steps = [], 0, 0
+            if bar is not None:
+                bar.set_description(f"fit {m.label}: start {k + 1} of {len(runs)}, "
+                                    f"{'Adam' if adam else 'Levenberg-Marquardt'}")
             if adam:
                 # Restart numbers of the fresh starts: 0, 1, ... as without nesting.
                 if theta is None:
@@ -371,6 +375,8 @@ def _fit_from(m, objective, floor, nested_starts, refined, fresh, loss, iteratio
                                            batch_size, batch_rng, bar)
                 adam_steps = len(history)
             if refine_iterations > 0 and np.isfinite(objective.value(theta)):
+                if bar is not None and adam:
+                    bar.set_description(f"fit {m.label}: start {k + 1} of {len(runs)}, Levenberg-Marquardt")
                 theta, lm = levenberg_marquardt(screen, theta, refine_iterations,
                                                 ftol=SCREEN_FTOL if screen is not objective else 1e-7,
                                                 on_step=None if bar is None else _show(bar))
@@ -386,6 +392,8 @@ def _fit_from(m, objective, floor, nested_starts, refined, fresh, loss, iteratio
             polish, mixed = _share_channels(m, objective, polish)
         if polish is not None and (screen is not objective or mixed) and refine_iterations > 0:
             final, theta, history, adam_steps, lm_steps = polish
+            if bar is not None:
+                bar.set_description(f"fit {m.label}: polishing the best start on all samples")
             theta, lm = levenberg_marquardt(objective, theta, refine_iterations,
                                             on_step=None if bar is None else _show(bar))
             polish = (objective.value(theta), theta, history + lm, adam_steps, lm_steps + len(lm))

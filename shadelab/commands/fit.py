@@ -5,15 +5,14 @@ them, SIGINT or SIGTERM leaves all of them or none, and no temporary file. Sever
 (or --models) make a batch (shadelab/batch.py)."""
 from __future__ import annotations
 
-import argparse
 import json
 import os
+import time
 
 from .. import imageio
 from ..errors import ShadelabError
-from ..imageio import output_in_folder
 from ..batch import MAX_LOBES
-from .options import bounded_int, check_output, positive_int, run_interruptible, seed_int
+from .options import add_fit_outputs, bounded_int, fit_outputs, positive_int, run_interruptible, seed_int
 
 
 NAME = "fit"
@@ -21,7 +20,6 @@ HELP = "fit a BRDF model (lafortune, phong, blinnphong, disney) to MERL/RGL/samp
 
 
 def add_arguments(parser) -> None:
-    parser.formatter_class = argparse.ArgumentDefaultsHelpFormatter   # every help shows its default
     parser.add_argument("source", nargs="+", help="MERL .binary, RGL .bsdf, samples .npz/.csv, or a Mitsuba "
                         "XML file holding one <bsdf>; several, or folders of them, fit a batch")
     parser.add_argument("--model", default="lafortune", choices=["lafortune", "phong", "blinnphong", "disney"],
@@ -39,23 +37,26 @@ def add_arguments(parser) -> None:
     parser.add_argument("--seed", type=seed_int, default=0, help="random seed, 0 to 2^32-1")
     parser.add_argument("--max-theta", type=float, default=80.0,
                         help="exclude samples beyond this angle from the normal (degrees)")
-    parser.add_argument("-o", "--output", default="fitted.json",
-                        help="result JSON; a folder gets <source name>.json inside it")
-    parser.add_argument("--xml", help="also write the fitted <bsdf> element here (a folder: <source name>.xml)")
-    parser.add_argument("--plot", help="also write measured-vs-fitted plots here (a folder: <source name>.png)")
-    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_fit_outputs(parser, "source name", "measured-vs-fitted plots")
     batch = parser.add_argument_group("batch (several sources or --models; see shadelab.batch)")
     batch.add_argument("--models", help="comma-separated, e.g. phong,blinnphong,lafortune:1,lafortune:2,disney; "
                        "-o is then a folder")
-    batch.add_argument("--workers", type=positive_int, help="local Dask worker processes (default: the cores)")
+    batch.add_argument("--workers", type=positive_int, help="local Dask worker processes (default: one per core)")
     batch.add_argument("--scheduler", help="address of an existing Dask scheduler, e.g. tcp://host:8786")
 
 
 def output_paths(args) -> dict[str, str | None]:
-    """--output/--xml/--plot with a folder (existing, or ending in /) named after the source."""
-    name = os.path.splitext(os.path.basename(args.source))[0]
-    return {ext: output_in_folder(path, f"{name}.{ext}") if path else None
-            for ext, path in (("json", args.output), ("xml", args.xml), ("png", args.plot))}
+    """--output/--xml/--plot, checked; a folder (existing, or ending in /) gets a file named
+    after the source."""
+    return fit_outputs(args, os.path.splitext(os.path.basename(args.source.rstrip("/" + os.sep)))[0])
+
+
+def _steps(result) -> str:
+    """What the kept start did, among how many: the bar counted every start's steps."""
+    starts = len(result.restart_losses)
+    kept = f"best of {starts} starts" if starts > 1 else "one start"
+    return (f"{kept} (its {result.iterations} Adam and {result.refine_steps} "
+            "Levenberg-Marquardt steps)")
 
 
 def run(args) -> int:
@@ -63,6 +64,7 @@ def run(args) -> int:
 
 
 def _run(args) -> int:
+    began = time.perf_counter()
     if not 0 < args.max_theta <= 90:
         raise ShadelabError(f"--max-theta {args.max_theta}: give an angle in (0, 90] degrees")
     from shadelab import batch
@@ -70,10 +72,6 @@ def _run(args) -> int:
         return batch.run_command(args)
     args.source = args.source[0]
     outputs = output_paths(args)
-    for path in outputs.values():
-        if path:
-            check_output(path)
-            imageio.check_name_length(path)
     import shadelab
     with imageio.signals_deferred():           # never interrupt Dr.Jit's native imports
         shadelab.set_variant("llvm_ad_rgb")
@@ -83,7 +81,7 @@ def _run(args) -> int:
 
     source = load_source(args.source, args.samples, args.seed)
     result = fit(source.samples, args.model, args.lobes, args.matrix, args.loss, args.iterations,
-                 args.restarts, args.seed, max_theta_deg=args.max_theta, progress=not args.quiet)
+                 args.restarts, args.seed, max_theta_deg=args.max_theta, progress=args.progress)
     writers = [imageio.text_writer(outputs["json"], result.to_json())]
     if outputs["xml"]:
         writers.append(imageio.text_writer(outputs["xml"], result.to_xml()))
@@ -95,8 +93,8 @@ def _run(args) -> int:
                                                               source.samples, title)))
     written = imageio.commit(writers)          # JSON, XML and plot: all of them or none
     try:
-        print(f"{source.name}: {result.model} {args.loss} loss {result.loss:.6g} after {result.iterations} "
-              f"Adam iterations and {result.refine_steps} Levenberg-Marquardt steps ({result.seconds:.1f} s); "
+        print(f"{source.name}: {result.model} {args.loss} loss {result.loss:.6g}, {_steps(result)}; "
+              f"fitting {result.seconds:.1f} s of {time.perf_counter() - began:.1f} s in all; "
               f"wrote {', '.join(written)}")
         print(json.dumps(result.params))
     except imageio.Interrupted as e:           # written all the same: say so

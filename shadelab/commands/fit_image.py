@@ -18,7 +18,7 @@ import os
 from .. import imageio
 from ..errors import ShadelabError
 from ..batch import MAX_LOBES
-from .options import bounded_int, check_output, parse_defines, positive_int, run_interruptible, seed_int
+from .options import add_fit_outputs, bounded_int, fit_outputs, parse_defines, positive_int, run_interruptible, seed_int
 
 NAME = "fit-image"
 HELP = "fit a BSDF to target images of a scene by differentiable rendering (prb)"
@@ -37,13 +37,13 @@ def add_arguments(parser) -> None:
     parser.add_argument("--model", choices=MODELS,
                         help="replace the BSDF by this model (default: fit the scene's BSDF itself)")
     parser.add_argument("--lobes", type=bounded_int(1, MAX_LOBES), default=2,
-                        help=f"Lafortune lobes, 1 to {MAX_LOBES} (default 2)")
+                        help=f"Lafortune lobes, 1 to {MAX_LOBES}")
     parser.add_argument("--params", help="comma-separated parameters to fit (default: all)")
-    parser.add_argument("--loss", default="l2", choices=LOSSES)
-    parser.add_argument("--iterations", type=positive_int, default=200)
+    parser.add_argument("--loss", default="l2", choices=LOSSES, help="the image error minimised")
+    parser.add_argument("--iterations", type=positive_int, default=200, help="Adam steps per descent")
     parser.add_argument("--spp", type=positive_int, default=16, help="samples per pixel per step")
     parser.add_argument("--restarts", type=positive_int, default=1,
-                        help="starts to descend from (default 1; a nested Lafortune fit's Phong stage)")
+                        help="starts to descend from (a nested Lafortune fit's Phong stage)")
     parser.add_argument("--start", metavar="FIT.json",
                         help="start the model from a fit's JSON (shadelab fit or fit-image): its "
                              "params, its model unless --model says another (default: the model's "
@@ -51,16 +51,13 @@ def add_arguments(parser) -> None:
     parser.add_argument("--flat", action="store_true",
                         help="Lafortune: fit every lobe at once from the defaults (default: nested, "
                              "through Phong and 1, 2, ... lobes, as shadelab fit)")
-    parser.add_argument("--lr", type=float, default=0.05, help="Adam learning rate (default 0.05)")
+    parser.add_argument("--lr", type=float, default=0.05, help="Adam learning rate")
     parser.add_argument("--no-mask", action="store_true",
                         help="count every pixel (default: only those where the BSDF is seen)")
     parser.add_argument("--seed", type=seed_int, default=0, help="random seed, 0 to 2^32-1")
     parser.add_argument("-D", dest="defines", action="append", metavar="NAME=VALUE",
                         help="set a scene parameter ($NAME in XML)")
-    parser.add_argument("-o", "--output", default="fitted.json", help="result JSON (default fitted.json)")
-    parser.add_argument("--xml", help="also write the fitted <bsdf> element here")
-    parser.add_argument("--plot", help="also write target | fitted | difference | loss (PNG) here")
-    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_fit_outputs(parser, "scene name", "target | fitted | difference | loss (PNG)")
 
 
 def _targets(scene, items, defines):
@@ -105,6 +102,8 @@ def run(args) -> int:
 
 
 def _run(args) -> int:
+    outputs = fit_outputs(args, os.path.splitext(os.path.basename(args.scene.rstrip("/" + os.sep)))[0])
+    args.output, args.xml, args.plot = outputs["json"], outputs["xml"], outputs["png"]
     import shadelab
     with imageio.signals_deferred():           # never interrupt Dr.Jit's native imports
         shadelab.set_variant("llvm_ad_rgb")
@@ -115,9 +114,6 @@ def _run(args) -> int:
     from shadelab import scenes
     from shadelab.fit.image import fit_image
 
-    for path in (args.output, args.xml, args.plot):
-        if path:
-            check_output(path)
     if not args.lr > 0:
         raise ShadelabError(f"--lr {args.lr}: give a positive learning rate, e.g. 0.05")
     defines = parse_defines(args.defines)
@@ -132,7 +128,7 @@ def _run(args) -> int:
         model, start, lobes = _start(args.start, args.model, args.lobes)
     result = fit_image(scene, targets, args.bsdf, model=model, params=params, lobes=lobes,
                        spp=args.spp, iterations=args.iterations, loss=args.loss, seed=args.seed,
-                       progress=not args.quiet, restarts=args.restarts, lr=args.lr,
+                       progress=args.progress, restarts=args.restarts, lr=args.lr,
                        mask=None if args.no_mask else "object", start=start,
                        nested=False if args.flat else None)
     writers = result.texture_writers(os.path.dirname(os.path.abspath(args.output)))
@@ -145,13 +141,16 @@ def _run(args) -> int:
         view_scene, sensor = (scene, where) if isinstance(where, int) else (where, 0)
         from shadelab.fit.image_scene import load_target
         fitted = np.array(mi.render(view_scene, sensor=sensor, spp=max(64, 4 * args.spp), seed=args.seed))
-        title = f"{args.bsdf}: {result.model} ({args.loss} loss {result.loss:.4g})"
+        title = f"{args.bsdf}: {result.model} ({args.loss} loss {result.loss:.4g} at {result.final_spp} spp)"
         writers.append((args.plot, lambda tmp: plot_image_fit(tmp, load_target(image)[0], fitted, result.history,
                                                               title)))
     written = imageio.commit(writers)          # textures, JSON, XML and plot: all of them or none
     try:
-        print(f"{args.bsdf}: {result.model} {args.loss} loss {result.loss:.6g} after {result.iterations} "
-              f"iterations on {result.views} view(s) ({result.seconds:.1f} s); wrote {', '.join(written)}")
+        last = result.history[-1] if result.history else float("nan")
+        print(f"{args.bsdf}: {result.model} {args.loss} loss {result.loss:.6g} (rendered at {result.final_spp} spp; "
+              f"the steps' loss at {args.spp} spp, render noise included, ended at {last:.4g}) after "
+              f"{result.iterations} iterations on {result.views} view(s) ({result.seconds:.1f} s); "
+              f"wrote {', '.join(written)}")
         print(json.dumps(result.params))
     except imageio.Interrupted as e:           # written all the same: say so
         e.written = e.written or written

@@ -7,6 +7,7 @@ a one-line usage error (exit status 2) naming the option and the allowed values.
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import os
 
 from .. import imageio
@@ -122,16 +123,65 @@ def activate(args, variant: bool = True) -> str | None:
     return shadelab.set_variant(args.variant) if variant else None
 
 
-def check_output(path: str) -> None:
-    """Fail before the work, not after it, when the file ``path`` cannot be written: its
-    folder must exist (it is not created) and be writable, and ``path`` is not a folder."""
-    folder = os.path.dirname(os.path.abspath(path))
-    if not os.path.isdir(folder):
-        raise ShadelabError(f"output folder {folder} does not exist; create it or choose another path")
-    if not os.access(folder, os.W_OK | os.X_OK):
-        raise ShadelabError(f"output folder {folder} is not writable; choose another path")
-    if os.path.isdir(path):
-        raise ShadelabError(f"output path {path} is a folder; give a file name")
+def add_fit_outputs(parser, named_after: str, plot: str) -> None:
+    """-o/--xml/--plot of a fit (fit, fit-image); a folder gets a file named ``named_after``."""
+    parser.add_argument("-o", "--output", default="fitted.json",
+                        help=f"result JSON; a folder (existing, or ending in /, created) gets "
+                             f"<{named_after}>.json inside it")
+    parser.add_argument("--xml", help=f"also write the fitted <bsdf> element here (a folder: <{named_after}>.xml)")
+    parser.add_argument("--plot", help=f"also write {plot} here (a folder: <{named_after}>.png; "
+                                       "needs shadelab[plot])")
+
+
+def fit_outputs(args, name: str) -> dict[str, str | None]:
+    """--output/--xml/--plot checked (output_file), by extension: json, xml, png."""
+    return {ext: output_file(path, f"{name}.{ext}") if path else None
+            for ext, path in (("json", args.output), ("xml", args.xml), ("png", args.plot))}
+
+
+def output_file(path: str, name: str) -> str:
+    """The file an output option (-o, --xml, --plot) names, checked before the work as
+    render checks its outputs: a folder (an existing one, or any path ending in /, which is
+    created) gets ``name`` inside it; a missing parent folder is created; an unwritable one,
+    a name too long for its file system or a folder in the file's place is one line."""
+    target = imageio.output_in_folder(path, name)
+    stem, ext = os.path.splitext(target)
+    imageio.check_writable(stem, (ext,) if ext else ())
+    if os.path.isdir(target):
+        raise ShadelabError(f"output path {target} is a folder; choose another path with -o")
+    return target
+
+
+# The optional parts of shadelab (pyproject.toml's extras) and the modules each brings.
+EXTRAS = {"plot": ("matplotlib", "colour"), "report": ("matplotlib", "colour"),
+          "batch": ("dask", "distributed", "matplotlib", "colour"),
+          "explore": ("fastapi", "uvicorn", "plotly")}
+
+
+def installed(module: str) -> bool:
+    return importlib.util.find_spec(module) is not None
+
+
+def require_extra(extra: str, what: str) -> None:
+    """One line naming the extra to install when ``what`` (a command or an option) needs one."""
+    missing = [m for m in EXTRAS[extra] if not installed(m)]
+    if missing:
+        names = ", ".join("colour-science" if m == "colour" else m for m in missing)
+        raise ShadelabError(f"{what} needs {names}, which is not installed: "
+                            f"pip install 'shadelab[{extra}]'")
+
+
+def check_extras(args) -> None:
+    """Before a command runs: the extras its arguments need (an explorer, a report, a batch
+    or sweep on Dask, a plot)."""
+    command = f"shadelab {args.command}"
+    if args.command in ("explore", "report"):
+        require_extra(args.command, command)
+    from .. import batch
+    if (args.command == "fit" and batch.wanted(args)) or getattr(args, "sweep", None):
+        require_extra("batch", f"{command} ({'--sweep' if args.command == 'render' else 'a batch'})")
+    if getattr(args, "plot", None):
+        require_extra("plot", f"{command} --plot")
 
 
 def run_interruptible(run, args) -> int:

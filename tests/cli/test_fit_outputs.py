@@ -111,13 +111,12 @@ def test_fit_image_writes_texture_json_xml_and_plot(tmp_path, capsys):
     assert "wrote " + str(out / "base_color.exr") in capsys.readouterr().out
 
 
-def test_fit_image_output_that_is_a_folder_is_refused_before_fitting(tmp_path, capsys):
+def test_fit_image_output_that_is_a_folder_gets_the_scene_name_inside(tmp_path, capsys):
+    """As render and fit: an output path that is a folder gets <scene name>.EXT inside it."""
     out = tmp_path / "out"
     (out / "f.xml").mkdir(parents=True)
-    assert cli.main(_fit_image_argv(tmp_path, out)) == 2
-    err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and "f.xml is a folder" in err, err
-    assert sorted(p.name for p in out.iterdir()) == ["f.xml"]
+    assert cli.main(_fit_image_argv(tmp_path, out)) == 0
+    assert (out / "f.xml" / "scene.xml").is_file() and (out / "f.json").is_file()
 
 
 # -- interrupts through a real process ----------------------------------------------------------

@@ -241,8 +241,12 @@ CASES += [
     ("fit-samples-text", _fit("--samples", "lots"), "--samples"),
     ("fit-max-theta-nan", _fit("--max-theta", "nan"), "--max-theta"),
     ("fit-max-theta-zero", _fit("--max-theta", "0"), "--max-theta"),
-    ("fit-output-folder-missing", lambda f: _fit("-o", str(f / "no" / "such" / "r.json"))(f), "does not exist"),
-    ("fit-plot-folder-missing", lambda f: _fit("--plot", str(f / "nofolder") + "/")(f), "does not exist"),
+    # A missing output folder is created (as render's); one that cannot be is refused.
+    ("fit-output-folder-blocked", lambda f: (f.joinpath("file").write_text(""),
+                                             _fit("-o", str(f / "file" / "r.json"))(f))[1], "cannot create output folder"),
+    ("fit-plot-folder-blocked", lambda f: (f.joinpath("file").write_text(""),
+                                           _fit("--plot", str(f / "file" / "p") + "/")(f))[1],
+     "cannot create output folder"),
     ("fit-rgl-garbage", _fit_source("paint.bsdf", b"garbage\n"), "paint.bsdf"),
     ("fit-rgl-empty", _fit_source("paint.bsdf", b""), "paint.bsdf"),
     ("fit-merl-short", _fit_source("paint.binary", b"\x5a\x00\x00"), "paint.binary"),
@@ -583,9 +587,9 @@ def test_fit_folder_outputs_are_named_after_the_source_and_iterations_are_the_on
     assert (tmp_path / "paint.json").is_file() and (tmp_path / "paint.xml").is_file()
     assert (plots / "paint.png").read_bytes()[:4] == b"\x89PNG" and not (plots / ".png").exists()
     out = capsys.readouterr().out
-    adam = int(out.split(" after ")[1].split()[0])
+    adam = int(out.split("(its ")[1].split()[0])
     # The kept run may be a nested start refined by LM alone (0 Adam steps); never more than asked.
-    assert 0 <= adam <= 5 and "Adam iterations" in out
+    assert 0 <= adam <= 5 and " Adam and " in out
 
 
 def test_fit_help_shows_every_default(capsys):

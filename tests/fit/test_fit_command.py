@@ -64,7 +64,7 @@ def test_fit_every_source_type(ext, tmp_path):
 
 
 @pytest.mark.parametrize("args,message", [
-    (["--max-theta", "95"], "--max-theta 95"), (["-o", "no/such/folder/f.json"], "does not exist"),
+    (["--max-theta", "95"], "--max-theta 95"), (["-o", "/proc/no/such/f.json"], "cannot create output folder /proc/no/such"),
     ([], "unknown source type")])
 def test_fit_bad_input_is_one_line_error(args, message, tmp_path, capsys):
     source = tmp_path / "m.txt"
