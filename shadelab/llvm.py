@@ -3,7 +3,8 @@
 Dr.Jit loads libLLVM at import time. LLVM 15 loads but aborts the whole process at the
 first kernel ("LLVM ERROR: Cannot select ... fminimum"), and 14 refuses to start, so the
 version has to be checked before anything is rendered. This module has no Dr.Jit import:
-:func:`prefer_usable_library` must run before ``import drjit`` to have an effect.
+:func:`prefer_usable_library` must run before ``import drjit`` to have an effect. Installing
+one is set-up, not runtime: tools/install_llvm.py (run by `make setup`).
 """
 from __future__ import annotations
 
@@ -69,36 +70,3 @@ def describe(version: tuple[int, int, int]) -> str:
     if version[0] < 0:
         return "no libLLVM was found"
     return f"libLLVM {version[0]}.{version[1]} is too old (LLVM 15 aborts at the first render)"
-
-
-def ensure(install: bool = True) -> int:
-    """Make sure a libLLVM >= 16 is present (used by `make setup`, before any venv exists).
-
-    When none is found and we are root with apt-get, install Debian's libllvm19; otherwise
-    print the one command that fixes it. Returns a process exit status.
-    """
-    import shutil
-    import subprocess
-    import sys
-
-    def found() -> bool:
-        if os.environ.get("DRJIT_LIBLLVM_PATH"):
-            return os.path.exists(os.environ["DRJIT_LIBLLVM_PATH"])
-        return any(major >= MIN_LLVM for major, _ in candidate_libraries())
-
-    if found():
-        return 0
-    if install and os.geteuid() == 0 and shutil.which("apt-get"):
-        print("shadelab: no libLLVM >= 16 found; installing Debian's libllvm19", file=sys.stderr)
-        env = dict(os.environ, DEBIAN_FRONTEND="noninteractive")
-        subprocess.run(["apt-get", "update", "-qq"], check=False, env=env)
-        subprocess.run(["apt-get", "install", "-y", "-qq", "libllvm19"], check=False, env=env)
-        if found():
-            return 0
-    print(f"shadelab: error: no libLLVM >= 16 found; {FIX}", file=sys.stderr)
-    return 1
-
-
-if __name__ == "__main__":
-    import sys
-    sys.exit(ensure(install="--check" not in sys.argv))

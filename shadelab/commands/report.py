@@ -13,7 +13,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("-o", "--output", default="report",
                         help="folder for README.md and the plots (default report/)")
     parser.add_argument("--quick", action="store_true",
-                        help="small sizes (a few minutes; what CI runs)")
+                        help="small sizes (what the test suite runs; 94 to 153 s measured on 2 shared "
+                             "cores, the sections' own times are in its README)")
     parser.add_argument("--only", action="append", choices=SECTIONS, metavar="SECTION",
                         help=f"run only this section (repeatable): {', '.join(SECTIONS)}")
     parser.add_argument("--threads", type=positive_int, help="number of render threads (default: all cores)")

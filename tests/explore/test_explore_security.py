@@ -293,9 +293,9 @@ def test_a_request_whose_client_left_never_runs(server, monkeypatch):
 def test_the_page_still_uploads_through_its_own_origin(server, tmp_path):
     """Chromium sends the page's uploads with its Origin and octet-stream: both are served."""
     import shutil
-    from shadelab.explore.chromium import executable
+    executable = lambda: shutil.which("chromium") or shutil.which("chromium-browser")  # noqa: E731
     if executable() is None:
-        pytest.skip("no chromium: `make setup` installs it as root (apt-get install -y chromium)")
+        pytest.skip("no chromium: `make test` installs it as root (apt-get install -y chromium)")
     from playwright.sync_api import sync_playwright
     source = tmp_path / "from_page.json"
     shutil.copy(FIT_JSON, source)

@@ -1,9 +1,10 @@
-"""Finding the Chromium that the explorer's browser tests drive (used by `make setup`).
+"""Finding the Chromium that the explorer's browser tests drive (run by `make test` only:
+rendering does not need it, so `make demo` never installs it).
 
 Playwright cannot download its own browsers here, so the tests launch Debian's ``chromium``
-package through ``executable_path``. Like shadelab/llvm.py for libLLVM, this installs it with
-apt-get when run as root, and otherwise prints the one command that does. Standard library
-only: it runs before the virtual environment exists.
+package through ``executable_path``. Like tools/install_llvm.py for libLLVM, this installs it
+with apt-get when run as root, and otherwise prints the one command that does. Standard
+library only: it runs before the virtual environment exists.
 """
 from __future__ import annotations
 
