@@ -65,6 +65,10 @@ class PixelRenderer:
         self.offset = mi.ScalarPoint2i(film.crop_offset())
         self.inv_size = mi.ScalarVector2f(1.0 / film.size()[0], 1.0 / film.size()[1])
         self.rfilter = film.rfilter()
+        # Independent samples: the scene's stratified samplers (multijitter, ...) gave
+        # pixel subsets a biased image (0.6 relative RMSE on lights_spot_grid at 256 spp,
+        # with an estimate of 0.08), not yet understood; independent ones are unbiased.
+        self.sampler = mi.load_dict({"type": "independent"})
         self.spectral = mi.is_spectral
 
     def accepted(self, spp: int) -> int:
@@ -75,7 +79,7 @@ class PixelRenderer:
         level = logger.log_level()
         logger.set_log_level(mi.LogLevel.Error)
         try:
-            sampler = self.sensor.sampler().fork()
+            sampler = self.sampler.fork()
             sampler.set_sample_count(spp)
             return int(sampler.sample_count())
         finally:
@@ -90,7 +94,7 @@ class PixelRenderer:
         import mitsuba as mi
         count = len(pixels)
         size = count * spp
-        sampler = self.sensor.sampler().fork()
+        sampler = self.sampler.fork()
         sampler.set_sample_count(spp)
         sampler.seed(dr.opaque(mi.UInt32, seed), size)
         index = dr.arange(mi.UInt32, size) // dr.opaque(mi.UInt32, spp)
