@@ -453,6 +453,8 @@ def run_batch(paths: list[str], specs: list[ModelSpec], options: dict, outdir: s
          f"{len(todo)} to fit")
     start = time.perf_counter()
     if todo:
+        echo(f"connecting to {scheduler}" if scheduler else
+             f"starting {workers or 'one per core'} local Dask worker(s); each model's first fit also compiles its kernels")
         client, threads, close = dask_client(workers, scheduler)
         try:
             futures, by_key = {}, {p.key: p for p in pairs}
@@ -499,13 +501,15 @@ def run_batch(paths: list[str], specs: list[ModelSpec], options: dict, outdir: s
         finally:
             close()
     rows = [records[p.key] for p in pairs]
-    write_tables(store.outdir, rows, specs, time.perf_counter() - start)
+    write_tables(store.outdir, rows, specs, time.perf_counter() - start, reused=len(done))
+    for r in rows:
+        r["reused"] = r["key"] in done      # for the command's last line; not in results.csv
     return rows
 
 
 # --------------------------------------------------------------------------- tables and plot
 
-def write_tables(outdir: str, rows: list[dict], specs: list[ModelSpec], seconds: float) -> None:
+def write_tables(outdir: str, rows: list[dict], specs: list[ModelSpec], seconds: float, reused: int = 0) -> None:
     """OUTDIR/results.csv (one row per pair), README.md (materials x models, best per material,
     the ranking plot ranking.png)."""
     out = io.StringIO()
@@ -526,7 +530,8 @@ def write_tables(outdir: str, rows: list[dict], specs: list[ModelSpec], seconds:
         _ranking_plot(os.path.join(outdir, "ranking.png"), ok, labels, rows[0]["loss_name"] if rows else "log")
     md = ["# Fits", "", f"{len(rows)} pairs, {len(table)} sources x {len(labels)} models; "
           f"{rows[0]['loss_name'] if rows else 'log'} loss (lower is better), the best per material in bold. "
-          f"This run: {seconds:.1f} s. Every pair: `results.csv`; its JSON, XML and plot: `fits/`.", "",
+          f"This run: fitted {len(rows) - reused} pairs in {seconds:.1f} s and reused {reused} finished by "
+          f"earlier runs. Every pair: `results.csv`; its JSON, XML and plot: `fits/`.", "",
           "| material | " + " | ".join(labels) + " | best |", "|---" * (len(labels) + 2) + "|"]
     for material, row in table.items():
         best = min(ok[material], key=ok[material].get) if ok[material] else None
@@ -585,10 +590,12 @@ def run_command(args) -> int:
     options = {"samples": args.samples, "seed": args.seed, "loss": args.loss, "matrix": args.matrix,
                "iterations": args.iterations, "restarts": args.restarts, "max_theta": args.max_theta}
     rows = run_batch(find_sources(args.source), specs, options, args.output, args.workers, args.scheduler,
-                     progress=not args.quiet)
+                     progress=getattr(args, "progress", False))
     failed = [r for r in rows if r["status"] != "ok"]
     lost = sum(1 for r in failed if r.get("retry"))
-    print(f"wrote {os.path.join(args.output, 'results.csv')} and README.md: {len(rows) - len(failed)} pairs fitted"
+    reused = sum(1 for r in rows if r.get("reused"))
+    print(f"wrote {os.path.join(args.output, 'results.csv')} and README.md: {len(rows) - len(failed)} pairs "
+          f"fitted ({len(rows) - len(failed) - reused} by this run, {reused} reused)"
           + (f", {len(failed)} failed (status in results.csv)" if failed else "")
           + (f"; {lost} of them lost their worker and were not stored: rerun to fit them" if lost else ""))
     return 1 if failed else 0       # the rest are kept; a script sees that not all fitted

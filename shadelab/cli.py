@@ -68,7 +68,8 @@ def _common_options(parser, default) -> None:
     SUPPRESS there, so that ``shadelab -q fit ...`` and ``shadelab fit -q ...`` agree)."""
     parser.add_argument("--debug", action="store_true", default=default, help="show tracebacks")
     parser.add_argument("-q", "--quiet", action="store_true", default=default,
-                        help="no progress bars or stage lines (results and errors are still printed)")
+                        help="no progress bars (they are drawn only on a terminal anyway); results, stage "
+                             "lines and errors are still printed")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -272,7 +272,7 @@ def run_command(args, defines: dict, resolution) -> int:
     options = {"spp": args.spp, "res": list(resolution) if resolution else None, "seed": args.seed,
                "variant": getattr(args, "variant", None)}
     rows = run_sweep(args.scene, sweeps, defines, options, args.output, args.workers, args.scheduler,
-                     progress=True)
+                     progress=getattr(args, "progress", False))
     failed = [r for r in rows if r["status"] != "ok"]
     lost = sum(1 for r in failed if r.get("retry"))
     print(f"wrote {os.path.join(args.output, 'sheet.png')}: {len(rows) - len(failed)} images"

@@ -167,7 +167,7 @@ def require_extra(extra: str, what: str) -> None:
     missing = [m for m in EXTRAS[extra] if not installed(m)]
     if missing:
         names = ", ".join("colour-science" if m == "colour" else m for m in missing)
-        raise ShadelabError(f"{what} needs {names}, which is not installed: "
+        raise ShadelabError(f"{what} needs {names}, which {'is' if len(missing) == 1 else 'are'} not installed: "
                             f"pip install 'shadelab[{extra}]'")
 
 

@@ -126,10 +126,10 @@ def render_size(scene, args, defines) -> tuple[int, int, int]:
     return int(width), int(height), int(spp)
 
 
-def load_for_render(args, defines) -> tuple[object, object, str, str]:
+def load_for_render(args, defines) -> tuple[object, object, str, str, float | None]:
     """(scene, integrator to render it with or None for its own, variant, note for the
-    summary line): planned unless --full. The planned integrator is loaded alone, so the
-    scene is loaded once."""
+    summary line, the noise target an --error budget leaves or None): planned unless
+    --full. The planned integrator is loaded alone, so the scene is loaded once."""
     planning = not (args.full or args.deferred)   # deferred shading replaces the integrator anyway
     with imageio.signals_deferred():           # never interrupt Dr.Jit's native imports
         activate(args, variant=not planning)
@@ -143,9 +143,14 @@ def load_for_render(args, defines) -> tuple[object, object, str, str]:
         scene = scenes.load_scene(args.scene, defines)
         # A dict scene without one: Mitsuba's XML default.
         integrator = mi.load_dict({"type": "path"}) if scene.integrator() is None else None
-        return scene, integrator, variant, "full (no plan)"
+        return scene, integrator, variant, "full (no plan)", None
     planned = planner.plan_scene(args.scene, defines, args.variant, upgrade=not args.no_upgrade)
-    return planned.scene, planned.integrator(), planned.plan.variant, planner.summary_suffix(planned.plan)
+    noise = None
+    if args.error is not None:     # an error budget: effects whose measured bias fits in it go too
+        planned = planner.apply_budget(planned, args.error)
+        noise = planned.plan.budget.noise_target
+    return (planned.scene, planned.integrator(), planned.plan.variant, planner.summary_suffix(planned.plan),
+            noise)
 
 
 def _render_deferred(scene, stem, args, spp):
@@ -175,9 +180,10 @@ def check_accuracy_options(args) -> None:
         raise ShadelabError("--deferred renders one G-buffer pass and cannot render to an error; drop --error")
 
 
-def target_of(args):
+def target_of(args, error: float | None = None):
+    """The render's target: ``error`` (the noise target an error budget leaves) or --error."""
     from ..accuracy.target import DEFAULT_MAX_SPP, Target
-    return Target(args.error, max_spp=args.max_spp or args.spp or DEFAULT_MAX_SPP,
+    return Target(error or args.error, max_spp=args.max_spp or args.spp or DEFAULT_MAX_SPP,
                   max_time=args.max_time, adaptive=not args.uniform)
 
 
@@ -211,7 +217,7 @@ def _run(args) -> int:
         memory.passes_that_fit(*resolution, args.spp or 1, what=f"--res {args.res}", deferred=args.deferred)
     outputs = []
     try:
-        scene, integrator, variant, note = load_for_render(args, defines)
+        scene, integrator, variant, note, noise = load_for_render(args, defines)
         imageio.check_interrupted()
         validate.check_scene(scene)               # built-in plugins' NaN / negative light
         if resolution:
@@ -230,11 +236,11 @@ def _run(args) -> int:
             if args.error is not None:
                 from ..accuracy.target import render_to_error
                 pass_spp = memory.passes_that_fit(width, height, 256, pass_spp=256, what=what)
-                result = render_to_error(scene, target_of(args), seed=args.seed, pass_spp=pass_spp,
+                result = render_to_error(scene, target_of(args, noise), seed=args.seed, pass_spp=pass_spp,
                                          integrator=integrator)
             else:
                 result = pipeline.render(scene, spp=spp, seed=args.seed, pass_spp=pass_spp,
-                                         integrator=integrator)
+                                         integrator=integrator, progress=False if args.quiet else None)
             outputs = write_outputs(stem, result, args.aovs)
         print(pipeline.summary_line(os.path.basename(stem), result, variant, outputs) + "; " + note)
     except imageio.Interrupted as e:

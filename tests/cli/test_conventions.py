@@ -136,3 +136,13 @@ def test_importing_shadelab_after_mitsuba_set_variant_registers_the_plugins():
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.split() == ["PhongBSDF", "PhongBSDF"]
+
+
+def test_a_batch_readme_says_what_this_run_fitted_and_what_it_reused(tmp_path):
+    from shadelab import batch
+    specs = batch.parse_models("phong")
+    rows = [{"source": name, "model": "phong", "status": "ok", "loss": 0.1, "seconds": 1.0, "loss_name": "log"}
+            for name in ("a", "b", "c", "d")]
+    batch.write_tables(str(tmp_path), rows, specs, 0.0, reused=4)
+    text = (tmp_path / "README.md").read_text()
+    assert "This run: fitted 0 pairs in 0.0 s and reused 4 finished by earlier runs." in text, text
