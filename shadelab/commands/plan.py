@@ -2,7 +2,9 @@
 
 Prints one row per effect (needed or not, the decision, a one-line reason) and, unless
 ``--no-pilot``, what the reductions save, measured by short pilot renders of the full and
-the planned configuration. ``--write-golden DIR`` writes the plan of every shipped scene
+the planned configuration. ``--error E`` plans for ``render --error E``: an error budget
+(shadelab/planner/budget.py) may drop effects whose measured bias fits in it, and the plan
+predicts the spp and seconds the target needs, as the render predicts them. ``--write-golden DIR`` writes the plan of every shipped scene
 to DIR/<name>.json (the test suite keeps its golden plans in tests/golden/plans and checks
 them: ``shadelab plan --write-golden tests/golden/plans`` refreshes them).
 """
@@ -13,7 +15,8 @@ import os
 
 from .. import planner, scenes
 from ..errors import ShadelabError
-from .options import activate, add_plan_arguments, add_scene_arguments, parse_defines
+from .options import activate, add_plan_arguments, add_scene_arguments, parse_defines, seed_int
+from .render import error_target
 
 NAME = "plan"
 HELP = "show which effects a scene needs, what the render drops and what that saves"
@@ -23,6 +26,11 @@ def add_arguments(parser) -> None:
     add_scene_arguments(parser)
     add_plan_arguments(parser)
     parser.add_argument("--no-pilot", action="store_true", help="skip the pilot renders (decisions only)")
+    parser.add_argument("--error", type=error_target, metavar="E",
+                        help="plan for render --error E: an error budget may also drop effects whose "
+                             "measured bias fits in a third of E, and the plan predicts the spp and time")
+    parser.add_argument("--seed", type=seed_int, default=0,
+                        help="with --error: the seed of the render whose cost is predicted (default 0)")
     parser.add_argument("--json", action="store_true", help="print the plan as JSON (effect -> decision)")
     parser.add_argument("--write-golden", metavar="DIR",
                         help="write the plan of every shipped scene to DIR/<name>.json "
@@ -56,11 +64,18 @@ def run(args) -> int:
         return 0
     planned = planner.plan_scene(args.scene, parse_defines(args.defines), args.variant,
                                  upgrade=not args.no_upgrade)
+    if args.error is not None:
+        if args.no_pilot:
+            raise ShadelabError("--error measures the budget and the prediction with pilot renders; "
+                                "drop --no-pilot")
+        planned = planner.apply_budget(planned, args.error)
     if args.json:
         print(json.dumps(planned.plan.golden(), indent=2))
         return 0
     costs = None if args.no_pilot else planner.pilot_cost(planned)
     upgrade = None if args.no_pilot else planner.upgrade_cost(planned)
+    prediction = None if args.error is None else planner.predict(
+        planned, planned.plan.budget.noise_target, args.seed)
     print(f"plan for {planned.source.path}")
-    print(planner.format_table(planned.plan, costs, upgrade))
+    print(planner.format_table(planned.plan, costs, upgrade, prediction))
     return 0

@@ -19,6 +19,9 @@ for those, and says what it changed and why. It is a stage after scene loading
   summary line; both name every change, a variant switch included.
 - `stage`: `plan_scene` (read, choose the variant, load once, inspect, decide) and
   `pilot_cost`. The render uses the loaded scene with the planned integrator loaded alone.
+- `budget` and `pilot`: with ``--error E`` only, an error budget: effects whose bias, measured
+  by pilot renders, fits in a third of E are dropped too (`budget` argues the rule), and
+  `predict` gives the spp and time the target needs, as ``render --error`` predicts them.
 
 Rules (each one removes only work that cannot change the expected image):
 
@@ -50,6 +53,7 @@ Explicit settings that the plan does change (a ``max_depth`` that direct lightin
 take, ``shadows=true`` on a scene where no shadow ray can hit anything) are named in
 ``changed``, never altered silently.
 """
+from .budget import BIAS_SHARE, DEPTHS, Budget, Drop, apply_drops, bias_bound, depth_candidates  # noqa: F401
 from .facts import (EFFECTS, INTEGRATOR_TYPES, PLANNED_TYPES, UNBOUNDED, EmitterFacts,  # noqa: F401
                     IntegratorFacts, SceneFacts, ShapeFacts, SourceFacts)
 from .inspection import MAX_TOPOLOGY_FACES, bsdfs_black, inspect_scene, integrator_facts, type_of  # noqa: F401
@@ -58,4 +62,6 @@ from .rules import (Decision, IntegratorChange, Plan, choose_colour, decide,  # 
                     explicit_changes, interreflection, light_edges, shadows_needed,
                     topology_matters, variant_family)
 from .source import Source, as_dict, scan, spectral_in_dict, spectral_in_xml  # noqa: F401
-from .stage import Planned, UpgradeCost, pilot_cost, plan_scene, planned_variant, upgrade_cost  # noqa: F401
+from .stage import (Planned, UpgradeCost, pilot_cost, pilot_film, plan_scene, planned_variant,  # noqa: F401
+                    upgrade_cost)
+from .pilot import apply_budget, predict  # noqa: F401

@@ -5,6 +5,7 @@ explicit settings changed or kept; the table also lists the analyses skipped and
 """
 from __future__ import annotations
 
+from .budget import percent
 from .rules import Plan
 
 PILOT_MAX_SIDE = 128       # pilot renders run at most this wide/high ...
@@ -13,9 +14,11 @@ _DROPPED = {"transport": "direct only ({base} -> {decision})", "shadows": "no sh
             "media": "no media (volpath -> path)", "fog": "no fog (factor 1)"}
 
 
-def format_table(plan: Plan, costs: list[tuple[str, float]] | None = None, upgrade=None) -> str:
+def format_table(plan: Plan, costs: list[tuple[str, float]] | None = None, upgrade=None,
+                 prediction=None) -> str:
     """The plan as a text table: effect, needed, decision, reason, cost (``upgrade``: the
-    variant upgrade's measured `stage.UpgradeCost`)."""
+    variant upgrade's measured `stage.UpgradeCost`; ``prediction``: with an error budget, the
+    `shadelab.accuracy.target.Prediction` of ``render --error``)."""
     saved = {}
     if costs:
         for (_, before), (name, after) in zip(costs, costs[1:]):
@@ -37,6 +40,11 @@ def format_table(plan: Plan, costs: list[tuple[str, float]] | None = None, upgra
         lines.append(f"upgrade cost (pilot, {PILOT_SPP} spp): {upgrade.time:.2f}x time per spp, "
                      f"{upgrade.noise:.2f}x noise at equal spp: {upgrade.to_equal_error:.2f}x the time "
                      f"to the same error (--no-upgrade renders {plan.default_variant})")
+    if plan.budget is not None:
+        lines.append(plan.budget.text())
+    if prediction is not None:
+        lines.append(f"prediction (render --error {percent(plan.budget.target)}, noise target "
+                     f"{percent(plan.budget.noise_target)}): {prediction.text()}")
     lines += [f"kept: {k}" for k in plan.kept]
     lines += [f"changed: {c}" for c in plan.changed]
     lines += [f"skipped: {s}" for s in plan.skipped]
@@ -47,11 +55,13 @@ def changes(plan: Plan) -> list[str]:
     """Every change the plan makes to the render, in words (empty: the render is as written)."""
     found = [f"variant {plan.variant_switch}"] if plan.variant_switch else []
     for name in plan.reductions:
-        if name == "integrator":       # Mitsuba's default written out: the same render
+        if name in ("integrator", "max_depth"):   # the default written out; a budget's cut (below)
             continue
         d = plan.decision(name)
         found.append("nothing traced (no emitters)" if d.decision == "none"
                      else _DROPPED[name].format(base=plan.base, decision=d.decision))
+    if plan.budget is not None:
+        found += [drop.text(plan.budget.target) for drop in plan.budget.drops]
     return found
 
 
@@ -59,6 +69,8 @@ def summary_suffix(plan: Plan) -> str:
     """What render's summary line appends: every change the plan made, by name."""
     made = changes(plan)
     text = "plan: " + (", ".join(made) if made else "nothing to drop")
+    if plan.budget is not None and plan.budget.drops:
+        text += f"; noise target {percent(plan.budget.noise_target)} (the rest of the budget)"
     if plan.kept:
         text += "; kept: " + "; ".join(plan.kept)
     if plan.changed:

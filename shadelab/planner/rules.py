@@ -61,6 +61,7 @@ class Plan:
     changed: list = field(default_factory=list)   # explicit settings the plan changes
     default_variant: str | None = None  # the variant the render would use without the plan
     skipped: tuple = ()                # analyses not run, with their reasons
+    budget: object = None              # --error: the `budget.Budget` spent on drops (None: exact)
 
     @property
     def change(self) -> IntegratorChange | None:

@@ -9,6 +9,7 @@ planned configuration on a small film.
 from __future__ import annotations
 
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,6 +29,7 @@ class Planned:
     scene: object                      # the scene as written (loaded in plan.variant)
     load_seconds: float = 0.0          # loading the scene (not the planner's cost)
     plan_seconds: float = 0.0          # everything else: reading the source, inspecting, deciding
+    budget_seconds: float = 0.0        # --error: the pilot renders of the error budget (`pilot`)
 
     def integrator(self, change: IntegratorChange | None = None):
         """The integrator to render ``scene`` with: the planned one (or ``change``'s), loaded
@@ -80,6 +82,19 @@ def plan_scene(spec: str, defines: dict | None = None, requested_variant: str | 
     return Planned(source, plan, scene, loaded - loading, (loading - start) + (end - loaded))
 
 
+@contextmanager
+def pilot_film(scene, max_side: int = PILOT_MAX_SIDE):
+    """The scene's film scaled down to at most ``max_side`` pixels wide and high while the
+    block runs (its aspect kept), then restored."""
+    w, h = (int(v) for v in scene.sensors()[0].film().crop_size())
+    scale = min(1.0, max_side / max(w, h))
+    scenes.set_resolution(scene, max(1, round(w * scale)), max(1, round(h * scale)))
+    try:
+        yield
+    finally:
+        scenes.set_resolution(scene, w, h)
+
+
 def pilot_cost(planned: Planned, spp: int = PILOT_SPP) -> list[tuple[str, float]]:
     """Time per spp (ms) of the full configuration and after each reduction, on a small film.
 
@@ -91,14 +106,8 @@ def pilot_cost(planned: Planned, spp: int = PILOT_SPP) -> list[tuple[str, float]
     full = IntegratorChange(type="path") if scene.integrator() is None else None
     configs = [("full", planned.integrator(full) if full else None)]
     configs += [(name, planned.integrator(change)) for name, change in planned.plan.stages]
-    film = scene.sensors()[0].film()
-    w, h = film.crop_size()
-    scale = min(1.0, PILOT_MAX_SIDE / max(w, h))
-    scenes.set_resolution(scene, max(1, round(w * scale)), max(1, round(h * scale)))
-    try:
+    with pilot_film(scene):
         times = best_times([lambda i=i: render(scene, spp, 1, i) for _, i in configs], repeats=2)
-    finally:
-        scenes.set_resolution(scene, int(w), int(h))
     return [(name, 1000.0 * t / spp) for (name, _), t in zip(configs, times)]
 
 
@@ -119,15 +128,9 @@ def _pilot_measure(scene, spp: int, integrator=None) -> tuple[float, float]:
     render is that of the difference of two independent ones over sqrt(2)."""
     from ..metrics import relative_rmse
     from ..timing import best_times, render
-    film = scene.sensors()[0].film()
-    w, h = film.crop_size()
-    scale = min(1.0, PILOT_MAX_SIDE / max(w, h))
-    scenes.set_resolution(scene, max(1, round(w * scale)), max(1, round(h * scale)))
-    try:
+    with pilot_film(scene):
         seconds, = best_times([lambda: render(scene, spp, 1, integrator)], repeats=2)
         a, b = render(scene, spp, 2, integrator), render(scene, spp, 3, integrator)
-    finally:
-        scenes.set_resolution(scene, int(w), int(h))
     mean = 0.5 * (a + b)
     return seconds / spp, relative_rmse(a, mean) * 2 ** 0.5 if float(np.mean(mean)) > 0 else float("nan")
 
