@@ -23,23 +23,8 @@ import mitsuba as mi
 import numpy as np
 
 from shadelab.errors import ShadelabError
+from shadelab.plugins.builtin_params import declared_range
 
-INF = math.inf
-UNIT = (0.0, 1.0)
-POSITIVE = (0.0, INF)
-FREE = (-INF, INF)
-# The ranges the plugins check at load time (plugins/bsdfs: disney's _check_range, the
-# lobe plugins' check_range), and those of the Mitsuba built-ins a scene may hold.
-RANGES = {
-    **{name: UNIT for name in ("base_color", "roughness", "metallic", "specular", "spec_tint",
-                               "anisotropic", "sheen", "sheen_tint", "clearcoat",
-                               "clearcoat_gloss", "subsurface", "spec_trans", "flatness",
-                               "reflectance", "diffuse_reflectance", "specular_reflectance",
-                               "nonlinear", "weight")},
-    "exponent": POSITIVE, "ks": POSITIVE, "alpha": POSITIVE, "alpha_u": POSITIVE,
-    "alpha_v": POSITIVE, "k": POSITIVE, "eta": (1e-3, INF), "int_ior": (1.0, INF),
-    "ext_ior": (1.0, INF), "cx": FREE, "cy": FREE, "cz": FREE, "matrix": FREE,
-}
 _LOBE_PREFIX = re.compile(r"^lobe\d+_")
 # A Lafortune axis entry C_k changes the lobe's logarithm p ln(C.) by about p dC_k: a step
 # that moves log k_s or log p by lr moves it p times as much (a 1% change in C_x / C_z at
@@ -67,12 +52,10 @@ def parameter_name(key: str) -> str | None:
 
 
 def range_of(name: str) -> tuple[float, float]:
-    """The declared range of a parameter, by its name without a lobe prefix."""
-    leaf = _LOBE_PREFIX.sub("", name)
-    if leaf not in RANGES:
-        raise ShadelabError(f"parameter '{name}' has no known range; fit only parameters of "
-                            f"{', '.join(sorted(RANGES))} (or their lobeI_ forms)")
-    return RANGES[leaf]
+    """The declared range of a parameter (``roughness``, ``lobe1_cx``): the plugins'
+    declarations, and those of the Mitsuba built-ins a scene may hold
+    (`shadelab.plugins.builtin_params.declared_range`)."""
+    return declared_range(name)
 
 
 @dataclass

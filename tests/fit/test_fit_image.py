@@ -3,6 +3,7 @@ materials, measured targets relit, textures from several views, ranges, bad inpu
 import gc
 import json
 import os
+import warnings
 
 import mitsuba as mi
 import numpy as np
@@ -266,14 +267,19 @@ def test_mitsubas_matpreview_scene(capsys):
     del truth_scene                  # a live scene's BSDFs keep dr.freeze from recording the step
     gc.collect()
     scene, _ = load_matpreview(None, **size)
-    result = fit_image(scene, target, "bsdf-matpreview", model="disney", params=RECOVERED, spp=8, iterations=120)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        result = fit_image(scene, target, "bsdf-matpreview", model="disney", params=RECOVERED, spp=8,
+                           iterations=120)
     color = np.array(result.params["base_color"]["value"])
     print(f"matpreview: base colour {np.round(color, 3)}, roughness {result.params['roughness']:.3f}, "
           f"metallic {result.params['metallic']:.3f}, {result.seconds:.1f} s")
     assert np.max(np.abs(color - DISNEY["base_color"]["value"])) < 0.03
     assert abs(result.params["roughness"] - DISNEY["roughness"]) < 0.05
     assert abs(result.params["metallic"] - DISNEY["metallic"]) < 0.1
-    assert result.step_seconds < 0.1    # the frozen step (tracing each one takes about 8x)
+    # The step was recorded once and replayed (tracing each one takes about 8x; a timed
+    # assertion would test the machine's load): fit_image warns when it cannot freeze it.
+    assert not [w for w in caught if "frozen step could not be recorded" in str(w.message)]
 
 
 def test_replaced_bsdf_is_not_seen():
