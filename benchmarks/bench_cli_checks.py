@@ -27,7 +27,7 @@ from shadelab.commands import options as common, render as render_command  # noq
 @contextlib.contextmanager
 def without_checks():
     """The render command with the checks this benchmark prices turned into no-ops."""
-    saved = (assets.check_scene, memory.passes_that_fit, common.check_variant, imageio.commit,
+    saved = (assets.check_scene_files, memory.passes_that_fit, common.check_variant, imageio.commit,
              imageio.interrupts_raise, imageio.signals_deferred, imageio.check_writable)
 
     def direct(writers):                      # no temporaries, no renames, no deferral
@@ -36,7 +36,7 @@ def without_checks():
             write(path)
         return [p for p, _ in writers]
 
-    assets.check_scene = lambda *a, **k: None
+    assets.check_scene_files = lambda *a, **k: None
     memory.passes_that_fit = lambda w, h, spp, pass_spp=16, **k: min(spp, pass_spp)
     common.check_variant = lambda v: None
     imageio.commit = direct
@@ -45,7 +45,7 @@ def without_checks():
     try:
         yield
     finally:
-        (assets.check_scene, memory.passes_that_fit, common.check_variant, imageio.commit,
+        (assets.check_scene_files, memory.passes_that_fit, common.check_variant, imageio.commit,
          imageio.interrupts_raise, imageio.signals_deferred, imageio.check_writable) = saved
 
 
@@ -76,7 +76,7 @@ def main() -> None:
 
     def checks():
         common.check_variant("llvm_ad_rgb")
-        assets.check_scene(path, {}, d)
+        assets.check_scene_files(path, {}, d)
         memory.passes_that_fit(960, 240, 64)
         imageio.check_writable(stem)
 

@@ -27,7 +27,7 @@ shadelab.set_variant("llvm_ad_rgb")
 
 import mitsuba as mi  # noqa: E402
 
-from shadelab.data import MATPREVIEW, SHARED_DATA, load_bsdf, load_matpreview, shared_path  # noqa: E402
+from shadelab.data import MATPREVIEW, SHARED_DATA, bsdf_from_spec, load_matpreview, shared_path  # noqa: E402
 from shadelab.imageio import to_srgb8  # noqa: E402
 from shadelab.metrics import rmse  # noqa: E402
 from shadelab.plugins.bsdfs.blinnphong import BlinnPhongBSDF  # noqa: E402
@@ -86,7 +86,7 @@ lobes_cornell = load_python_module(os.path.join(SCENES_DIR, "lobes_cornell.py"))
 # -- scenes ------------------------------------------------------------------------------
 
 def cornell(bsdf_xml, size):
-    return mi.load_dict(lobes_cornell.scene(width=size, height=size, material=load_bsdf(bsdf_xml)))
+    return mi.load_dict(lobes_cornell.scene(width=size, height=size, material=bsdf_from_spec(bsdf_xml)))
 
 
 def matpreview(bsdf_xml, size):

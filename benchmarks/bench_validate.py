@@ -27,13 +27,13 @@ def validation_bypassed():
     """Every property read as if valid and no scene check: the renderer as it was before."""
     from shadelab import validate
     from shadelab.plugins import params
-    saved = params.Reader.check, validate.check_scene
+    saved = params.Reader.check, validate.check_builtin_values
     params.Reader.check = lambda self, name, **override: None
-    validate.check_scene = lambda scene: None
+    validate.check_builtin_values = lambda scene: None
     try:
         yield
     finally:
-        params.Reader.check, validate.check_scene = saved
+        params.Reader.check, validate.check_builtin_values = saved
 
 
 def main() -> int:
@@ -49,7 +49,7 @@ def main() -> int:
     for name, defines in sizes.items():
         def load():
             scene = scenes.load_scene(name, defines)
-            validate.check_scene(scene)     # the one line shadelab render adds after loading
+            validate.check_builtin_values(scene)     # the one line shadelab render adds after loading
             return scene
 
         def load_render():

@@ -19,6 +19,7 @@ import mitsuba as mi
 import numpy as np
 
 from shadelab import assets, scenes
+from shadelab.data import bsdf_from_spec
 from shadelab.errors import ShadelabError, unwrap_plugin_error
 
 from .samples import SAMPLINGS, BRDFSamples, hemisphere_directions, unit_points
@@ -50,7 +51,7 @@ def bsdf_from_file(path: str):
         root = ET.parse(path).getroot()
     except ET.ParseError as e:
         raise ShadelabError(f"{path}: not valid XML ({e})") from None
-    assets.check_scene(path)                        # the files it names: textures, tables
+    assets.check_scene_files(path)                        # the files it names: textures, tables
     found = [root] if root.tag == "bsdf" else [e for e in root if e.tag == "bsdf"]
     if len(found) != 1:
         raise ShadelabError(f"{path}: holds {len(found)} top-level <bsdf> elements, expected one; "
@@ -75,17 +76,10 @@ def load_bsdf(bsdf):
     A path ending in ``.bsdf`` is an RGL measured material (Mitsuba's ``measured`` plugin);
     a ``.xml`` path must hold exactly one ``<bsdf>`` (see :func:`bsdf_from_file`).
     """
-    if isinstance(bsdf, mi.BSDF):
-        return bsdf
-    if isinstance(bsdf, dict):
-        return mi.load_dict(bsdf)
-    if isinstance(bsdf, str):
-        text = bsdf.strip()
-        if text.startswith("<"):
-            if "version=" not in text.split(">", 1)[0]:
-                text = text.replace("<bsdf", '<bsdf version="3.0.0"', 1)
-            return mi.load_string(text)
+    if isinstance(bsdf, str) and not bsdf.strip().startswith("<"):
         return bsdf_from_file(bsdf)
+    if isinstance(bsdf, (mi.BSDF, dict, str)):
+        return bsdf_from_spec(bsdf)
     raise ShadelabError(f"cannot make a BSDF from {type(bsdf).__name__}: give a dict, an XML "
                         "<bsdf> snippet, a .bsdf/.xml path or a loaded mi.BSDF")
 

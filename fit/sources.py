@@ -29,7 +29,7 @@ EXTENSIONS = (".binary", ".bsdf", ".npz", ".csv", ".xml")
 
 
 @dataclass
-class Source:
+class MeasuredSource:
     """Samples to fit, and the measured BRDF as a function when it can be evaluated anywhere."""
 
     samples: BRDFSamples
@@ -38,7 +38,7 @@ class Source:
 
 
 def load_source(path: str, n: int = 100_000, seed: int = 0, sampling: str = "stratified",
-                max_theta_deg: float | None = None) -> Source:
+                max_theta_deg: float | None = None) -> MeasuredSource:
     """Samples from any supported file: ``n`` of them (a random subset for MERL, a fresh
     measurement for .bsdf/.xml); sample files are used as they are."""
 
@@ -52,11 +52,11 @@ def load_source(path: str, n: int = 100_000, seed: int = 0, sampling: str = "str
     assets.check_path(path)      # a regular file (a FIFO would block), not a Git LFS pointer
     if ext == ".binary":
         table = load_merl(path)
-        return Source(table.samples(n, seed).within(max_theta_deg), table, name)
+        return MeasuredSource(table.samples(n, seed).within(max_theta_deg), table, name)
     if ext in (".npz", ".csv"):
-        return Source(BRDFSamples.load(path).within(max_theta_deg), None, name)
+        return MeasuredSource(BRDFSamples.load(path).within(max_theta_deg), None, name)
     bsdf = bsdf_from_file(path)
-    return Source(sample_bsdf(bsdf, n, sampling, seed, max_theta_deg=max_theta_deg), bsdf_function(bsdf), name)
+    return MeasuredSource(sample_bsdf(bsdf, n, sampling, seed, max_theta_deg=max_theta_deg), bsdf_function(bsdf), name)
 
 
 def find_sources(paths) -> list[str]:

@@ -1,8 +1,8 @@
 """Checking the files a scene or a reader hands to Mitsuba (meshes, textures, environment
 maps, measured data) before Mitsuba opens them.
 
-    check_scene("scene.xml", {"probe": "studio.exr"})      # XML: every <string name="filename">
-    check_scene("scene.py", {}, scene_dict)                 # dict: every "filename" entry
+    check_scene_files("scene.xml", {"probe": "studio.exr"})      # XML: every <string name="filename">
+    check_scene_files("scene.py", {}, scene_dict)                 # dict: every "filename" entry
     check_path("paint.bsdf")                                # one file, as a ShadelabError line
 
 Mitsuba reports some broken files badly: a corrupt PLY header surfaces as a UTF-8 error
@@ -147,7 +147,7 @@ def _xml_entries(path: str, defines: dict):
     return [(kind, name, found or _locate(name, folders)) for kind, name, found in xml.filenames]
 
 
-def check_scene(path: str, defines: dict | None = None, scene_dict: dict | None = None) -> None:
+def check_scene_files(path: str, defines: dict | None = None, scene_dict: dict | None = None) -> None:
     """Check every file the scene at ``path`` names (its dict, for a Python scene)."""
     if scene_dict is not None:
         folder = os.path.dirname(os.path.abspath(path))

@@ -43,17 +43,18 @@ def load_matpreview(bsdf=None, **parameters):
     scene = mi.load_file(path, **parameters)
     shape = next(s for s in scene.shapes() if s.id() == MATPREVIEW_SHAPE)
     if bsdf is not None:
-        shape.set_bsdf(load_bsdf(bsdf))
+        shape.set_bsdf(bsdf_from_spec(bsdf))
     return scene, shape
 
 
-def load_bsdf(bsdf):
+def bsdf_from_spec(bsdf):
     """A BSDF from a plugin dict or an XML string (``version`` added when absent); a loaded
     BSDF is returned as it is."""
     import mitsuba as mi
     if isinstance(bsdf, dict):
         return mi.load_dict(bsdf)
     if isinstance(bsdf, str):
+        bsdf = bsdf.strip()
         if "version=" not in bsdf.split(">", 1)[0]:
             bsdf = bsdf.replace("<bsdf ", '<bsdf version="3.0.0" ', 1)
         return mi.load_string(bsdf)

@@ -277,7 +277,7 @@ def scene_dict(path: str, defines: dict[str, str] | None = None) -> dict:
             blamed.replace(f"refused by {path}:", f"refused by {str(error).split(': ')[0]}:"))) from None
 
 
-class SceneSource:
+class SceneFile:
     """A scene file with its parameters: read as a tree (an XML element tree, or the dict
     of a Python ``scene()``) and loaded, as written or from an edited tree.
 
@@ -323,7 +323,7 @@ class SceneSource:
         """Broken meshes and images: one line, no abort; once per source (edited trees name
         the same files)."""
         if not self._assets_checked:
-            assets.check_scene(self.path, self.defines, tree if self.is_python else None)
+            assets.check_scene_files(self.path, self.defines, tree if self.is_python else None)
             self._assets_checked = True
 
     def load(self, tree=None):
@@ -392,7 +392,7 @@ def bsdf_xml(plugin: str, params: dict, comment: str | None = None) -> str:
 
 def load_scene(spec: str, defines: dict[str, str] | None = None):
     """Load a scene (file path or shipped name) with ``$name`` parameters set by ``defines``."""
-    return SceneSource(spec, defines).load()
+    return SceneFile(spec, defines).load()
 
 
 def set_resolution(scene, width: int, height: int) -> None:

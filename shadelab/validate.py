@@ -3,7 +3,7 @@
 shadelab's own plugins validate their parameters while they load (shadelab.plugins.params).
 Mitsuba's built-in emitters and BSDFs (``point``, ``spot``, ``area``, ``envmap``, ``diffuse``,
 ...) accept NaN, infinities and negative radiance and render garbage; shadelab cannot change
-their C++ code, so ``check_scene`` reads their values through ``mi.traverse`` after the load
+their C++ code, so ``check_builtin_values`` reads their values through ``mi.traverse`` after the load
 (``-D`` values included, since they reach the scene through its ``$name`` parameters) and
 refuses the same values the declarations refuse: one line naming the object, the parameter
 and the value.
@@ -105,7 +105,7 @@ def _is_shadelab(obj) -> bool:
     return type(obj).__module__.startswith("shadelab.plugins.")
 
 
-def check_scene(scene) -> None:
+def check_builtin_values(scene) -> None:
     """ShadelabError on the first built-in emitter or BSDF of ``scene`` with a value it
     cannot render.
 

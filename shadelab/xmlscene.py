@@ -24,7 +24,7 @@ Mitsuba's rules, as its parser applies them (``src/core/xml.cpp``):
 
 The inlined tree is self-contained: every ``<path>`` in it is absolute and each included
 file's folder is added as a ``<path>`` where its objects begin, so it loads from the main
-file's folder with the same files (`shadelab.scenes.SceneSource.load` of an edited tree).
+file's folder with the same files (`shadelab.scenes.SceneFile.load` of an edited tree).
 """
 from __future__ import annotations
 

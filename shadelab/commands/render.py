@@ -219,7 +219,7 @@ def _run(args) -> int:
     try:
         scene, integrator, variant, note, noise = load_for_render(args, defines)
         imageio.check_interrupted()
-        validate.check_scene(scene)               # built-in plugins' NaN / negative light
+        validate.check_builtin_values(scene)               # built-in plugins' NaN / negative light
         if resolution:
             scenes.set_resolution(scene, *resolution)
         width, height, spp = render_size(scene, args, defines)

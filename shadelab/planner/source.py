@@ -240,12 +240,12 @@ def written_parameters(doc) -> tuple[frozenset, frozenset]:
 class Source:
     """A scene source for the planner: its facts, and its integrator as planned.
 
-    Loading belongs to `shadelab.scenes.SceneSource`; this adds what the planner reads from
+    Loading belongs to `shadelab.scenes.SceneFile`; this adds what the planner reads from
     the source and the rewrite.
     """
 
     def __init__(self, spec: str, defines: dict | None = None):
-        self.scene = scenes.SceneSource(spec, defines)
+        self.scene = scenes.SceneFile(spec, defines)
         self.path = self.scene.path
         self.defines = self.scene.defines
         self.is_python = self.scene.is_python

@@ -1,7 +1,7 @@
 """The planner as a stage after scene loading: plan a scene source, render it as planned.
 
 `plan_scene` reads the source (`source.Source`), switches to the variant its colour needs,
-loads the scene once (`shadelab.scenes.SceneSource.load`), inspects it and decides. The
+loads the scene once (`shadelab.scenes.SceneFile.load`), inspects it and decides. The
 planned integrator is then loaded alone (`Planned.integrator`) and the loaded scene is
 rendered with it: the geometry is never loaded twice. `pilot_cost` times the full and each
 planned configuration on a small film.

@@ -38,7 +38,7 @@ PAIRS = [
 ]
 
 
-def load_matpreview(width: int, height: int):
+def matpreview_scene(width: int, height: int):
     """The matpreview scene and its material shape, whose BSDF ``set_bsdf`` swaps."""
     if data.shared_path(*data.MATPREVIEW) is None:
         raise NotAvailable(f"{data.SHARED_DATA}/{'/'.join(data.MATPREVIEW)} is absent "
@@ -62,7 +62,7 @@ def run(ctx, section) -> None:
     import matplotlib.pyplot as plt
     width, height = ctx.size((96, 72), (192, 144))
     ref_spp, pass_spp, passes = ctx.size(128, 1024), ctx.size(2, 4), ctx.size(8, 24)
-    scene, shape = load_matpreview(width, height)
+    scene, shape = matpreview_scene(width, height)
     import mitsuba as mi
 
     curves = {}

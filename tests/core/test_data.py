@@ -34,8 +34,8 @@ def test_load_matpreview_without_the_scene_is_one_line(monkeypatch):
     assert "\n" not in str(error.value)
 
 
-def test_load_bsdf_accepts_xml_without_a_version():
-    bsdf = data.load_bsdf('<bsdf type="diffuse"><rgb name="reflectance" value="0.2, 0.3, 0.4"/></bsdf>')
+def test_bsdf_from_spec_accepts_xml_without_a_version():
+    bsdf = data.bsdf_from_spec('<bsdf type="diffuse"><rgb name="reflectance" value="0.2, 0.3, 0.4"/></bsdf>')
     assert "diffuse" in str(bsdf).lower()
 
 

@@ -193,7 +193,7 @@ def test_fifo_named_by_a_scene_is_refused_without_blocking(tmp_path):
     scene.write_text('<scene version="3.0.0"><emitter type="envmap"><string name="filename" '
                      'value="probe.exr"/></emitter></scene>')
     with pytest.raises(ShadelabError, match="probe.exr: not a regular file \\(a FIFO"):
-        assets.check_scene(str(scene))
+        assets.check_scene_files(str(scene))
 
 
 def test_checks_follow_include_and_path(tmp_path):
@@ -209,7 +209,7 @@ def test_checks_follow_include_and_path(tmp_path):
     scene.write_text('<scene version="3.0.0"><path value="tex"/><include filename="parts/shape.xml"/></scene>')
     assert assets.scene_files(str(scene)) == [str(tmp_path / "tex" / "wood.jpg")]
     with pytest.raises(ShadelabError, match="wood.jpg: unreadable or truncated JPEG"):
-        assets.check_scene(str(scene))
+        assets.check_scene_files(str(scene))
 
 
 def test_an_image_declaring_too_many_pixels_is_refused_unread(tmp_path):

@@ -411,9 +411,9 @@ def test_cli_prints_the_plugin_line_and_debug_shows_everything(tmp_path, capsys)
 
 def test_validate_refuses_builtin_emitters_but_not_valid_scenes():
     from shadelab import scenes, validate
-    validate.check_scene(scenes.load_scene("lights_point", {}))
+    validate.check_builtin_values(scenes.load_scene("lights_point", {}))
     with pytest.raises(shadelab.ShadelabError, match="intensity = inf is not finite"):
-        validate.check_scene(scenes.load_scene("lights_point", {"intensity": "inf"}))
+        validate.check_builtin_values(scenes.load_scene("lights_point", {"intensity": "inf"}))
 
 
 def test_python_scene_error_names_the_file(tmp_path, capsys):

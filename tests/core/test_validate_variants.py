@@ -31,7 +31,7 @@ def test_ordinary_colours_pass_in_every_variant(variant, name):
     d = _scene({"type": "constant", "radiance": {"type": "rgb", "value": [0.2, 0.5, 0.9]}},
                {"type": "point", "intensity": {"type": "rgb", "value": [1, 2, 3]}},
                {"type": "rectangle", "emitter": {"type": "area", "radiance": {"type": "rgb", "value": [10, 0.5, 0.1]}}})
-    validate.check_scene(mi.load_dict(d))
+    validate.check_builtin_values(mi.load_dict(d))
 
 
 @pytest.mark.parametrize("name", VARIANTS)
@@ -40,7 +40,7 @@ def test_shipped_environment_scenes_pass(variant, name):
     coefficients) were refused in spectral variants."""
     variant(name)
     for scene in ("default", "lights_ibl"):
-        validate.check_scene(scenes.load_scene(scene, {}))
+        validate.check_builtin_values(scenes.load_scene(scene, {}))
 
 
 @pytest.mark.skipif(PROBE is None or CARROT is None, reason="../shared/data (museum.exr, carrot.png) is absent")
@@ -50,7 +50,7 @@ def test_real_textures_pass(variant, name):
     d = _scene({"type": "envmap", "filename": PROBE},
                {"type": "rectangle", "emitter": {"type": "area", "radiance": {"type": "bitmap", "filename": CARROT}}},
                {"type": "projector", "irradiance": {"type": "bitmap", "filename": CARROT}})
-    validate.check_scene(mi.load_dict(d))
+    validate.check_builtin_values(mi.load_dict(d))
 
 
 @pytest.mark.parametrize("name", VARIANTS)
@@ -64,7 +64,7 @@ def test_negative_environment_texel_is_refused(variant, name, tmp_path):
     mi.Bitmap(texels).write(path)
     scene = mi.load_dict(_scene({"type": "envmap", "filename": path}))
     with pytest.raises(shadelab.ShadelabError, match=r"data.* is negative"):
-        validate.check_scene(scene)
+        validate.check_builtin_values(scene)
 
 
 @pytest.mark.parametrize("name", VARIANTS)
@@ -76,7 +76,7 @@ def test_non_finite_values_are_refused(variant, name):
     params[key] = mi.Color3f(np.inf, 1, 1) if not mi.is_spectral else mi.Color3f(np.nan, 0, 0)
     params.update()
     with pytest.raises(shadelab.ShadelabError, match="is not (finite|a number)"):
-        validate.check_scene(scene)
+        validate.check_builtin_values(scene)
 
 
 def test_coefficients_are_named_by_class_and_variant(variant):
