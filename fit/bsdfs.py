@@ -14,12 +14,12 @@ from __future__ import annotations
 import os
 import xml.etree.ElementTree as ET
 
-import drjit as dr
 import mitsuba as mi
 import numpy as np
 
 from shadelab import assets, scenes
 from shadelab.data import bsdf_from_spec
+from shadelab.interaction import local_interaction
 from shadelab.errors import ShadelabError, unwrap_plugin_error
 
 from .samples import SAMPLINGS, BRDFSamples, hemisphere_directions, unit_points
@@ -91,11 +91,7 @@ def bsdf_function(bsdf):
 
     def f(wi, wo):
         wi, wo = np.atleast_2d(wi), np.atleast_2d(wo)
-        si = dr.zeros(mi.SurfaceInteraction3f, len(wi))
-        si.wi = mi.Vector3f(*wi.T)
-        si.uv = mi.Point2f(0.5, 0.5)
-        si.n = mi.Normal3f(0, 0, 1)
-        si.sh_frame = mi.Frame3f(si.n)
+        si = local_interaction(len(wi), wi)
         value = bsdf.eval(mi.BSDFContext(), si, mi.Vector3f(*wo.T))
         value = np.array(mi.Color3f(value), dtype=np.float64).T
         # eval includes cos(theta_o); a sample exactly at the horizon keeps f = 0 there.

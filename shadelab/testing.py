@@ -21,6 +21,8 @@ import drjit as dr
 import mitsuba as mi
 import numpy as np
 
+from .interaction import local_interaction
+
 
 def load(obj):
     """A plugin dict loaded, or an already loaded plugin as it is."""
@@ -32,12 +34,7 @@ def load(obj):
 def make_si(wi):
     """A SurfaceInteraction with local-frame incident direction(s) wi (n x 3 numpy or list)."""
     wi = np.atleast_2d(np.asarray(wi, dtype=np.float64))
-    si = dr.zeros(mi.SurfaceInteraction3f, wi.shape[0])
-    si.wi = mi.Vector3f(wi[:, 0], wi[:, 1], wi[:, 2])
-    si.uv = mi.Point2f(0.5, 0.5)
-    si.n = mi.Normal3f(0, 0, 1)
-    si.sh_frame = mi.Frame3f(mi.Vector3f(0, 0, 1))
-    return si
+    return local_interaction(wi.shape[0], wi)
 
 
 def eval_pairs(bsdf, wi, wo):

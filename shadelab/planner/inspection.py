@@ -18,6 +18,7 @@ from collections import OrderedDict
 import numpy as np
 
 from .. import meshes
+from ..interaction import local_interaction
 from ..sampling import kronecker_points
 from .facts import INTEGRATOR_TYPES, PLANNED_TYPES, UNBOUNDED, EmitterFacts, IntegratorFacts, SceneFacts, ShapeFacts, SourceFacts
 from .rules import topology_matters
@@ -103,17 +104,6 @@ def _bsdf_lobes(bsdf) -> tuple[frozenset, bool]:
     return frozenset(lobes), has(mi.BSDFFlags.BackSide)
 
 
-def _interaction_at_uv(u):
-    """A surface interaction at random uv, both sides, random directions: no shape behind it."""
-    import drjit as dr
-    import mitsuba as mi
-    si = dr.zeros(mi.SurfaceInteraction3f, u.shape[1])
-    si.uv = mi.Point2f(u[0], u[1])
-    si.sh_frame = mi.Frame3f(mi.Vector3f(0, 0, 1))
-    si.n = mi.Normal3f(0, 0, 1)
-    return si
-
-
 def _interaction_on_shapes(scene, lanes, u):
     """Surface interactions on the shapes themselves (``lanes``: a shape index per lane),
     and which lanes found the surface.
@@ -148,7 +138,7 @@ def _probe(scene, indices, u, on_shapes: bool) -> list[bool]:
     import mitsuba as mi
     n = u.shape[1] // len(indices)
     lanes = np.repeat(np.asarray(indices), n)
-    si, found = _interaction_on_shapes(scene, lanes, u) if on_shapes else (_interaction_at_uv(u), None)
+    si, found = _interaction_on_shapes(scene, lanes, u) if on_shapes else (local_interaction(u.shape[1], uv=u), None)
     cos = 1.0 - u[2] * 2.0                   # both sides: two-sided and transmissive BSDFs
     sin = np.sqrt(np.maximum(0.0, (1.0 - cos) * (1.0 + cos)))
     si.wi = mi.Vector3f(sin * np.cos(2 * np.pi * u[3]), sin * np.sin(2 * np.pi * u[3]), cos)

@@ -39,7 +39,7 @@ LAYERS = [
     ("core", ("shadelab.errors", "shadelab.imageio", "shadelab.assets", "shadelab.metrics",
               "shadelab.data", "shadelab.memory", "shadelab.meshes", "shadelab.sampling",
               "shadelab.tensorfile", "shadelab.merlfile", "shadelab.xmlscene", "shadelab.llvm",
-              "shadelab.timing")),
+              "shadelab.timing", "shadelab.interaction")),
     ("plugins", ("shadelab.plugins", "shadelab.variant", "shadelab")),
     ("render", ("shadelab.scenes", "shadelab.validate", "shadelab.render", "shadelab.planner",
                 "shadelab.accuracy", "shadelab.deferred")),
