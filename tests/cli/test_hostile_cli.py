@@ -10,6 +10,7 @@ hook documented in shadelab/imageio.py) and sends SIGINT or SIGTERM there: exit 
 outputs of the render all present or all absent.
 """
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -486,7 +487,8 @@ def test_memory_estimate_bounds_the_measured_peak(w, h, spp, mode):
     done = subprocess.run([sys.executable, "-c", _PEAK, scene, str(w), str(h), str(spp), mode],
                           capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr[-2000:]
-    measured = int(done.stdout.split()[-1])
+    # The last number printed (a library may have written an ANSI colour reset before it).
+    measured = int(re.findall(r"\d+", done.stdout)[-1])
     estimate = memory.estimate(w, h, spp, deferred=mode == "deferred") - memory.BASE_BYTES
     assert measured <= estimate <= 4 * measured + 64 * 2**20, (measured, estimate)
 
