@@ -21,14 +21,16 @@ mean of the image): error^2 = bias^2 + noise^2. The budget therefore
 
 Without ``--error`` there is no budget and the plan stays exact.
 
-What may be dropped (each named in the summary line with its measured bias):
+What may be dropped (each named in the summary line with its measured bias), in this order:
 
-- ``max_depth``: bounces past depth k, for a path-type integrator whose depth the plan
-  keeps (interreflection), at the smallest k in `DEPTHS` below the scene's depth that fits.
-  Light is never negative, so the tail past k only shrinks as k grows, and the search can
-  bisect the candidate depths.
 - ``colour``: spectral rendering of spectral inputs (a variant upgrade) where the RGB image
-  differs from the spectral one by less than the allowance left.
+  differs from the spectral one by less than the allowance: first, as it costs the most
+  time to an error (colour noise) and is the least likely to fit (the two variants share
+  no samples, so the pilot's noise bounds it from above).
+- ``max_depth``: bounces past depth k, for a path-type integrator whose depth the plan
+  keeps (interreflection), at the smallest k in `DEPTHS` below the scene's depth that fits
+  in what is left. Light is never negative, so the tail past k only shrinks as k grows,
+  and the search can bisect the candidate depths.
 """
 from __future__ import annotations
 

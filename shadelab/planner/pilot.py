@@ -45,8 +45,10 @@ def step_bias(before, after, scale: float) -> float:
 
 def apply_budget(planned: Planned, target: float, spp: int = BIAS_SPP) -> Planned:
     """``planned`` with the effects dropped that the error budget of ``target`` allows,
-    measured on the pilot film (the rule is `budget`'s). A dropped spectral upgrade leaves
-    the scene loaded, and the variant set, in the default variant."""
+    measured on the pilot film (the rule is `budget`'s). The colour goes first (a spectral
+    upgrade costs the most time to an error), then the depth, measured in the variant the
+    colour left. A dropped upgrade leaves the scene loaded, and the variant set, in the
+    default variant."""
     import shadelab
     start = time.perf_counter()
     plan, scene = planned.plan, planned.scene
@@ -55,30 +57,26 @@ def apply_budget(planned: Planned, target: float, spp: int = BIAS_SPP) -> Planne
     default = colour_candidate(plan, planned.source.facts())
     if not depths and default is None:
         return dataclasses.replace(planned, plan=apply_drops(plan, budget))
-    change = plan.change
-    own = _own(planned, scene, change)
     with pilot_film(scene, BUDGET_MAX_SIDE):
-        reference = _halves(scene, own, spp)
-        scale = float(np.mean(np.abs(0.5 * (reference[0] + reference[1]))))
-        current = reference
-        if depths:
-            measured = {}
-
-            def bias_of(depth):
-                measured[depth] = _halves(scene, planned.integrator(depth_change(plan, depth)), spp)
-                return step_bias(reference, measured[depth], scale)
-
-            depth, bias = smallest_fitting(depths, bias_of, budget)
-            if depth is not None:
-                budget = budget.with_drop(Drop("max_depth", plan.decision("max_depth").decision, str(depth), bias))
-                change, current = depth_change(plan, depth), measured[depth]
+        current = _halves(scene, _own(planned, scene, plan.change), spp)
+    scale = float(np.mean(np.abs(0.5 * (current[0] + current[1]))))
     if default is not None:
-        rgb_scene, bias = _colour_bias(planned, default, change, current, scale, spp)
+        rgb_scene, rgb, bias = _colour_bias(planned, default, current, scale, spp)
         if rgb_scene is not None and budget.admits(bias):
             budget = budget.with_drop(colour_drop(plan, bias))
-            planned = dataclasses.replace(planned, scene=rgb_scene)
+            planned, scene, current = dataclasses.replace(planned, scene=rgb_scene), rgb_scene, rgb
         else:
             shadelab.set_variant(plan.variant)
+    if depths:
+        measured = {}
+        with pilot_film(scene, BUDGET_MAX_SIDE):
+            def bias_of(depth):
+                measured[depth] = _halves(scene, planned.integrator(depth_change(plan, depth)), spp)
+                return step_bias(current, measured[depth], scale)
+
+            depth, bias = smallest_fitting(depths, bias_of, budget)
+        if depth is not None:
+            budget = budget.with_drop(Drop("max_depth", plan.decision("max_depth").decision, str(depth), bias))
     return dataclasses.replace(planned, plan=apply_drops(plan, budget),
                                budget_seconds=time.perf_counter() - start)
 
@@ -90,21 +88,22 @@ def _own(planned: Planned, scene, change: IntegratorChange | None):
     return None if change is None else planned.source.integrator(change)
 
 
-def _colour_bias(planned: Planned, default: str, change, spectral, scale: float, spp: int):
-    """(the scene loaded in ``default``, the bias bound of rendering it there instead of the
-    spectral halves ``spectral``); the variant is left at ``default``. A scene that the
-    default variant refuses has no RGB form: (None, nan)."""
+def _colour_bias(planned: Planned, default: str, spectral, scale: float, spp: int):
+    """(the scene loaded in ``default``, its halves, the bias bound of rendering it there
+    instead of the spectral halves ``spectral``), each with the plan's integrator; the
+    variant is left at ``default``. A scene that the default variant refuses has no RGB
+    form: (None, None, nan)."""
     import shadelab
     shadelab.set_variant(default)
     try:
         scene = Source(planned.source.path, planned.source.defines).load()
     except Exception:      # noqa: BLE001 (an input the RGB variant refuses: no colour drop)
-        return None, float("nan")
+        return None, None, float("nan")
     with pilot_film(scene, BUDGET_MAX_SIDE):
-        rgb = _halves(scene, _own(planned, scene, change), spp)
+        rgb = _halves(scene, _own(planned, scene, planned.plan.change), spp)
     if rgb[0].shape != spectral[0].shape:
-        return None, float("nan")
-    return scene, step_bias(spectral, rgb, scale)
+        return None, None, float("nan")
+    return scene, rgb, step_bias(spectral, rgb, scale)
 
 
 def predict(planned: Planned, error: float, seed: int = 0):

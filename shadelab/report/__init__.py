@@ -25,7 +25,7 @@ from ..errors import ShadelabError
 
 # Report order; the keys are the module names in this package.
 SECTIONS = ("convergence", "spectral", "local_global", "shading", "fitting", "deferred", "planner",
-            "image_fitting")
+            "image_fitting", "accuracy")
 # Sections that need nothing from outside the project (no ../shared/data): always measured.
 REQUIRED = ("spectral", "local_global", "shading", "deferred")
 
