@@ -11,7 +11,7 @@ import time
 
 from .. import imageio
 from ..errors import ShadelabError
-from ..batch import MAX_LOBES
+from ..fit.models import MAX_LOBES
 from .options import add_fit_outputs, bounded_int, fit_outputs, positive_int, run_interruptible, seed_int
 
 

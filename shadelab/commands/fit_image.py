@@ -17,13 +17,13 @@ import os
 
 from .. import imageio
 from ..errors import ShadelabError
-from ..batch import MAX_LOBES
+from ..fit.image import LOSSES
+from ..fit.image_models import MODELS
+from ..fit.models import MAX_LOBES
 from .options import add_fit_outputs, bounded_int, fit_outputs, parse_defines, positive_int, run_interruptible, seed_int
 
 NAME = "fit-image"
 HELP = "fit a BSDF to target images of a scene by differentiable rendering (prb)"
-MODELS = ("phong", "blinnphong", "lafortune", "disney", "principled")
-LOSSES = ("l2", "relative_l2", "l1")
 
 
 def add_arguments(parser) -> None:
@@ -70,18 +70,17 @@ def _targets(scene, items, defines):
 
 
 def _start(path, model, lobes):
-    """(model, start params, lobes) from a fit's JSON; a file that is none is one line."""
-    from shadelab.fit.image_models import MODELS as FITTED
+    """(model, start params, lobes) from a fit's JSON (read and checked by
+    :func:`shadelab.fit.fitfile.read_fit_json`); a file that is none is one line."""
+    from shadelab.fit.fitfile import read_fit_json
     try:
-        with open(path, encoding="utf-8") as f:
-            saved = json.load(f)
-    except OSError as e:
+        saved = read_fit_json(path)
+    except ShadelabError as e:
+        raise ShadelabError(f"--start {e}") from None
+    except OSError as e:                     # there, but not readable (permissions)
         raise ShadelabError(f"--start {path}: cannot read it ({e.strerror or e})") from None
-    except ValueError as e:
-        raise ShadelabError(f"--start {path}: not a fit's JSON ({e}); give the -o file of shadelab fit "
-                            "or fit-image") from None
-    if not (isinstance(saved, dict) and isinstance(saved.get("params"), dict) and saved.get("model") in FITTED):
-        raise ShadelabError(f"--start {path}: not a fit's JSON of one of {', '.join(FITTED)} (it needs "
+    if saved["model"] not in MODELS:
+        raise ShadelabError(f"--start {path}: not a fit's JSON of one of {', '.join(MODELS)} (it needs "
                             "\"model\" and \"params\")")
     if model is not None and model != saved["model"]:
         raise ShadelabError(f"--start {path} is a {saved['model']} fit but --model is {model}; drop "

@@ -480,7 +480,7 @@ def test_cli_starts_from_a_dense_fits_json(cli_files, tmp_path, capsys):
 def test_cli_bad_start(cli_files, tmp_path, capsys):
     folder, scene, good = cli_files
     base = ["fit-image", scene, "--target", str(good), "--bsdf", "mat", "-o", str(tmp_path / "o.json")]
-    _fails(capsys, base + ["--start", str(tmp_path / "missing.json")], "missing.json", "cannot read")
+    _fails(capsys, base + ["--start", str(tmp_path / "missing.json")], "missing.json", "no such file")
     garbage = tmp_path / "garbage.json"
     garbage.write_text("{not json")
     _fails(capsys, base + ["--start", str(garbage)], "garbage.json", "not a fit's JSON")
