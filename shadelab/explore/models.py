@@ -27,6 +27,7 @@ import numpy as np
 
 from shadelab.errors import ShadelabError
 from shadelab.plugins.params import MEASURED, Param, declarations
+from shadelab.plugins.params import check_values as check_plugin_values
 from shadelab.scenes import bsdf_xml, xml_attr
 
 # Mitsuba 3.9.1's principled BSDF, as its documentation states it: every parameter in [0, 1],
@@ -302,7 +303,7 @@ def check_values(material: Material, given: dict | None) -> dict:
     values = {}
     for name, p in controls.items():
         value = given.get(name, material.defaults.get(name, p.default))
-        values[name] = _checked(p, value)
+        values[name] = _checked(p, value, material.plugin)
     return values
 
 
@@ -320,7 +321,7 @@ def _lobe_controls(material, controls, lobes):
     return kept
 
 
-def _checked(p, value):
+def _checked(p, value, plugin=None):
     kind = control_kind(p)
     if kind == "choice":
         if value not in p.choices:
@@ -334,9 +335,9 @@ def _checked(p, value):
         numbers = [float(v) for v in numbers]
     except (TypeError, ValueError):
         raise ShadelabError(f"{p.name} = {value!r} is not a number") from None
-    for v in numbers:
-        if not p.allows(v):
-            raise ShadelabError(f"{p.name} = {v:g} is outside its range {p.range_text()}")
+    # The plugin's own validator (NaN, infinities, float32 overflow, the range compared as
+    # float32): a cached plugin is updated in place, without its loader's checks.
+    check_plugin_values(plugin or "explore", p, p.name, numbers)
     return numbers[0] if len(numbers) == 1 else numbers     # a float, or one per channel
 
 
