@@ -12,13 +12,28 @@ tenth of the pixels is about a tenth of the rays.
 film's own filter into an ``mi.ImageBlock`` of the film's size, as the film does: a pixel
 is sum w L / sum w over the samples that reach it, its own and its neighbours' (a Gaussian
 filter's splat lowers each pixel's variance about threefold against a sample per pixel,
-so the weights are kept, and the estimate uses them as sample counts). A pixel that no
-longer receives samples of its own still receives its active neighbours' splats, which
-only adds samples to it. The test in tests/core/test_accuracy.py compares the result with
-``mi.render``.
+so the weights are kept, and the estimate uses them as sample counts). That ratio is the
+film's pixel only where samples fall evenly over the pixel's whole footprint (``footprint``
+pixels around it): next to pixels that were not traced it leans towards the traced side
+(on lights_spot_grid, measured errors 1.2-1.5x the estimate). So a pass counts at a pixel
+only where every pixel of its footprint was traced in that pass; shadelab.accuracy.target
+traces the footprints of the pixels it refines and keeps those pixels alone. The test in
+tests/core/test_accuracy.py compares the result with ``mi.render``.
 
-Each call reuses the compiled kernel: the seed and the sample count are opaque, the pixel
-list is data, so only the launch size changes from pass to pass.
+**The scene's sampler.** Passes draw from the sensor's own sampler, stratified ones
+(``multijitter``, ``stratified``, ``orthogonal``, ``ldsampler``) included, told what
+``mi.render`` tells it: ``set_samples_per_wavefront(spp)`` before ``seed(seed, count * spp)``.
+A vectorised sampler reads lane i as sample i mod spw of sequence i div spw (spw: samples
+per wavefront), and the permutation of that sequence's strata is seeded by the sequence; a
+fork keeps the spw of the last ``mi.render``, so without the call a pixel's spp lanes were
+cut into sequences of the wrong length (indices past the sample count, strata shared with
+the neighbour pixels: lights_spot_grid was off by 0.63 relative RMSE for an estimate of
+0.075). With it a pixel's samples in a pass are one stratified set, as in a film render, and
+on lights_spot_grid a uniform ``--error 0.1`` takes 576-736 spp against 2992-4004 with an
+independent sampler (tests/core/test_accuracy.py checks the variance).
+
+**Kernel reuse.** The seed and the sample count are opaque, the pixel list is data, so only
+the launch size changes from pass to pass.
 """
 from __future__ import annotations
 
@@ -65,10 +80,10 @@ class PixelRenderer:
         self.offset = mi.ScalarPoint2i(film.crop_offset())
         self.inv_size = mi.ScalarVector2f(1.0 / film.size()[0], 1.0 / film.size()[1])
         self.rfilter = film.rfilter()
-        # Independent samples: the scene's stratified samplers (multijitter, ...) gave
-        # pixel subsets a biased image (0.6 relative RMSE on lights_spot_grid at 256 spp,
-        # with an estimate of 0.08), not yet understood; independent ones are unbiased.
-        self.sampler = mi.load_dict({"type": "independent"})
+        # the pixels whose samples can reach a pixel: within this many of it (the film's
+        # border, ceil(radius - 0.5); 0 for the box filter)
+        self.footprint = int(self.rfilter.border_size())
+        self.sampler = self.sensor.sampler()
         self.spectral = mi.is_spectral
 
     def accepted(self, spp: int) -> int:
@@ -96,6 +111,7 @@ class PixelRenderer:
         size = count * spp
         sampler = self.sampler.fork()
         sampler.set_sample_count(spp)
+        sampler.set_samples_per_wavefront(spp)     # a pixel's lanes are one sequence (module docstring)
         sampler.seed(dr.opaque(mi.UInt32, seed), size)
         index = dr.arange(mi.UInt32, size) // dr.opaque(mi.UInt32, spp)
         pixel = dr.gather(mi.UInt32, mi.UInt32(np.asarray(pixels, dtype=np.uint32)), index)

@@ -13,8 +13,10 @@ group has the same spp at every pixel). After each round:
    stops receiving samples once it has its n_p, with s_p from its decision variance
    averaged over the (2 ``SMOOTH_RADIUS`` + 1)^2 pixels around it: the average keeps a
    pixel from stopping on its own lucky samples (a caustic its neighbours see), and makes
-   its own samples a 1/25 part of its decision.
-3. **Size the next round** from variance ~ 1/spp: the active pixels (all with the same spp
+   its own samples a 1/25 part of its decision. The pixels traced are the refined ones'
+   filter footprints, and a pass counts only at pixels whose whole footprint it traced
+   (:mod:`.pixels` says why: elsewhere the film's ratio leans to the traced side).
+3. **Size the next round** from variance ~ 1/spp: the refined pixels (all with the same spp
    n, since none of them ever stopped) need n (V_active / (N T - V_stopped) - 1) more, with
    T the per-pixel budget; at most 3 n more per round, so a poor early estimate cannot
    overshoot far.
@@ -63,15 +65,30 @@ class Prediction:
         return f"predicted {self.spp:.0f} spp, {self.seconds:.3g} s uniform, from {self.from_spp} spp"
 
 
+def _window_sums(padded: np.ndarray, k: int) -> np.ndarray:
+    """The sum of each k x k window of ``padded`` (summed-area table)."""
+    c = np.pad(np.cumsum(np.cumsum(padded, axis=0), axis=1), ((1, 0), (1, 0)))
+    h, w = padded.shape[0] - k + 1, padded.shape[1] - k + 1
+    return c[k:k + h, k:k + w] - c[:h, k:k + w] - c[k:k + h, :w] + c[:h, :w]
+
+
 def box_mean(values: np.ndarray, radius: int) -> np.ndarray:
     """The mean of each pixel's (2 radius + 1)^2 neighbourhood, clipped at the film's edges."""
-    padded = np.pad(values, radius, mode="edge")
-    c = np.cumsum(np.cumsum(padded, axis=0), axis=1)
-    c = np.pad(c, ((1, 0), (1, 0)))
     k = 2 * radius + 1
-    h, w = values.shape
-    total = c[k:k + h, k:k + w] - c[:h, k:k + w] - c[k:k + h, :w] + c[:h, :w]
-    return total / (k * k)
+    return _window_sums(np.pad(values, radius, mode="edge"), k) / (k * k)
+
+
+def footprints(mask: np.ndarray, radius: int) -> np.ndarray:
+    """The pixels within ``radius`` of a pixel of ``mask`` (H x W bools): what must be traced
+    for the samples of the masked pixels to reach them from every side."""
+    return _window_sums(np.pad(mask.astype(np.int64), radius), 2 * radius + 1) > 0
+
+
+def whole_footprint(mask: np.ndarray, radius: int) -> np.ndarray:
+    """The pixels all of whose pixels within ``radius`` are in ``mask`` (past the film's edge
+    counts as in: a film has no samples there either): where a pass over ``mask`` counts."""
+    k = 2 * radius + 1
+    return _window_sums(np.pad(mask.astype(np.int64), radius, constant_values=1), k) == k * k
 
 
 class _Passes:
@@ -116,8 +133,13 @@ def render_to_error(scene, target: Target, seed: int = 0, pass_spp: int = 1 << 2
     passes = _Passes(scene, integrator if integrator is not None else own, why_not is None)
     width, height = (int(v) for v in scene.sensors()[0].film().crop_size())
     pixels = width * height
-    active = np.arange(pixels, dtype=np.uint32) if why_not is None else None
-    generated = np.zeros(pixels)         # samples traced at each pixel (not splatted into it)
+    # refining: the pixels still refined; active: those traced (their footprints, see
+    # shadelab.accuracy.pixels); kept: where a pass over the active pixels counts
+    refining = np.arange(pixels) if why_not is None else None
+    active, kept = refining, None
+    radius = passes.pixels.footprint if why_not is None else 0
+    traced = np.zeros(pixels)            # samples traced at each pixel
+    counted = np.zeros(pixels)           # samples of the passes that count at each pixel
     sums, n, index, rounds = None, 0, 0, 0
     per_pass, prediction, stop = passes.size(FIRST_PASS_SPP), None, None
     start = time.perf_counter()
@@ -128,9 +150,12 @@ def render_to_error(scene, target: Target, seed: int = 0, pass_spp: int = 1 << 2
             index += 1
             if sums is None:
                 sums = GroupSums(height, width, out.shape[-1], 4, per_pixel=active is not None)
+            if kept is not None:
+                out, weight = out * kept, weight * kept
             sums.add(group, out, weight)
         n += 4 * per_pass
-        generated[slice(None) if active is None else active] += 4 * per_pass
+        traced[slice(None) if active is None else active] += 4 * per_pass
+        counted += 4 * per_pass if kept is None else 4 * per_pass * kept.reshape(-1)
         rounds += 1
         elapsed = time.perf_counter() - start
         # seconds per sample at one pixel, from the last round (the first includes compiling)
@@ -151,14 +176,18 @@ def render_to_error(scene, target: Target, seed: int = 0, pass_spp: int = 1 << 2
         budget = (target.error * float(np.mean(np.abs(image)))) ** 2
         if adaptive and n >= ADAPT_AFTER_SPP:
             smooth = box_mean(variance, SMOOTH_RADIUS).reshape(-1)
-            spp_now = generated
-            sigma = np.sqrt(np.maximum(smooth, 0.0) * spp_now)            # per-sample standard deviation
+            sigma = np.sqrt(np.maximum(smooth, 0.0) * counted)            # per-sample standard deviation
             wanted = sigma * (float(sigma.sum()) * AIM ** 2 / (pixels * budget))
-            active = active[wanted[active] > spp_now[active]]
-            if len(active) == 0:     # every pixel under its share, the sum still over: go on with the worst half
-                active = np.flatnonzero(smooth >= np.median(smooth)).astype(np.uint32)
+            refining = refining[wanted[refining] > counted[refining]]
+            if len(refining) == 0:   # every pixel under its share, the sum still over: go on with the worst half
+                refining = np.flatnonzero(smooth >= np.median(smooth))
+            mask = np.zeros(pixels, dtype=bool)
+            mask[refining] = True
+            traced_mask = footprints(mask.reshape(height, width), radius)
+            active = np.flatnonzero(traced_mask).astype(np.uint32)
+            kept = whole_footprint(traced_mask, radius)[..., None]
         flat = variance.reshape(-1)
-        v_active = float(flat.sum()) if active is None else float(flat[active].sum())
+        v_active = float(flat.sum()) if refining is None else float(flat[refining].sum())
         room = pixels * budget / AIM ** 2 - (float(flat.sum()) - v_active)
         # 3. size the next round
         more = n * (v_active / room - 1) if room > 0 else MAX_GROWTH * n
@@ -175,8 +204,8 @@ def render_to_error(scene, target: Target, seed: int = 0, pass_spp: int = 1 << 2
     image = sums.image()
     reported = sums.variance(REPORT)
     error = relative_error(reported, image)
-    pixel_spp = generated.reshape(height, width)
-    mode = (f"adaptive, mean {pixel_spp.mean():.0f} spp, {len(active) / pixels:.0%} of pixels to the end"
+    pixel_spp = counted.reshape(height, width)
+    mode = (f"adaptive, mean {traced.mean():.0f} spp traced, {len(refining) / pixels:.0%} of pixels to the end"
             if adaptive else f"uniform: {why_not}" if target.adaptive and why_not else "uniform")
     goal = f"target {format_error(target.error)[6:]}"
     outcome = f"{goal} reached" if stop is None else f"{goal} NOT reached, stopped at {stop}"

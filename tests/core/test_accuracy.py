@@ -106,6 +106,45 @@ def test_pixel_renderer_agrees_with_mi_render():
     assert one[10, 12] > 0 and np.all(np.abs(ys - 10) <= 2) and np.all(np.abs(xs - 12) <= 2)
 
 
+def test_pixel_passes_keep_the_scenes_stratified_sampler():
+    """A pass over the pixels in any order, with lights_spot_grid's multijitter sampler, has
+    mi.render's variance (the per-pixel sequences are told their length), not an
+    independent sampler's (about 4x here)."""
+    import mitsuba as mi
+    from shadelab.accuracy.pixels import PixelRenderer
+    scene = _shipped("lights_spot_grid", 32, 24)
+    renderer = PixelRenderer(scene)
+    assert "Multijitter" in str(renderer.sampler)
+    order = np.random.default_rng(0).permutation(32 * 24)
+
+    def variance(images):
+        return float(np.var(np.array(images), axis=0, ddof=1).mean())
+
+    def ours():
+        blocks = [renderer.render(order, 64, k) for k in range(8)]
+        return [b[..., :3] / b[..., 3:] for b in blocks]
+
+    film = [np.array(mi.render(scene, spp=64, seed=50 + k)) for k in range(8)]
+    stratified = ours()
+    assert abs(np.mean(stratified) / np.mean(film) - 1) < 0.02
+    assert CALIBRATION[0] <= variance(stratified) / variance(film) <= CALIBRATION[1]
+    renderer.sampler = mi.load_dict({"type": "independent"})
+    assert variance(ours()) > 2 * variance(film)
+
+
+def test_a_pass_counts_only_where_its_whole_footprint_was_traced():
+    from shadelab.accuracy.target import footprints, whole_footprint
+    mask = np.zeros((7, 9), dtype=bool)
+    mask[3, 4] = True
+    traced = footprints(mask, 2)
+    assert traced.sum() == 25 and traced[1, 2] and traced[5, 6] and not traced[0, 4]
+    kept = whole_footprint(traced, 2)
+    assert kept.sum() == 1 and kept[3, 4]
+    # past the film's edge there are no samples to miss: a corner's footprint is the film's part
+    assert whole_footprint(np.ones((4, 4), dtype=bool), 2).all()
+    assert np.array_equal(whole_footprint(mask, 0), mask)
+
+
 def test_summary_line_states_the_error(tmp_path, capsys):
     assert run_cli("render", TINY, "-o", tmp_path / "a", "--spp", 8) == 0
     assert " error " in capsys.readouterr().out
