@@ -298,10 +298,14 @@ def create_app(sources=(), variant: str | None = None, host: str = "127.0.0.1", 
     async def difference(req: Difference, request: Request):
         render.check_image_args(req.width, req.spp)      # each of the two images
 
+        direction = (None if req.light_theta_deg is None
+                     else render.light_direction(req.light_theta_deg, req.light_phi_deg))
+
         def work():
             return render.difference(*(
                 render.sphere_image(explorer.scenes, explorer.renderable(side.model, side.params),
-                                    req.light, req.width, req.spp) for side in (req.a, req.b)))
+                                    req.light, req.width, req.spp, direction=direction)
+                for side in (req.a, req.b)))
         image, peak = await explorer.run(work, request=request)
         return png_response(image, **{"X-Difference-Peak": f"{peak:.6g}"})
 

@@ -74,6 +74,8 @@ class Difference(BaseModel):
     width: int = Field(256, ge=8, le=render.MAX_WIDTH)
     light: Light = "point"
     spp: int = Field(16, ge=1, le=render.MAX_SPP)
+    light_theta_deg: float | None = Field(None, ge=0.0, le=180.0)
+    light_phi_deg: float = Field(0.0, ge=-360.0, le=360.0)
 
 
 class Shading(Material):

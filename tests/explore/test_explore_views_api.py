@@ -259,6 +259,16 @@ def image(content):
     return np.asarray(Image.open(io.BytesIO(content)), dtype=np.float64)
 
 
+def exr_array(content):
+    """The pixels of EXR bytes, read by Mitsuba from a temporary file."""
+    import tempfile
+    with tempfile.TemporaryDirectory() as folder:
+        path = os.path.join(folder, "image.exr")
+        with open(path, "wb") as f:
+            f.write(content)
+        return np.array(mi.Bitmap(path))
+
+
 def test_the_light_follows_theta_and_phi_and_the_background_is_transparent(client):
     body = {"model": "phong", "params": {"exponent": 80.0}, "width": 64, "spp": 8}
     right = image(client.post("/api/sphere", json={**body, "light_theta_deg": 50, "light_phi_deg": 0}).content)
@@ -285,14 +295,7 @@ def test_exposure_scales_the_png_and_the_exr_is_linear(client):
     r = client.post("/api/sphere", json={**body, "format": "exr", "exposure": 1})
     assert r.status_code == 200 and r.headers["content-type"] == "image/x-exr"
     assert r.content[:4] == b"\x76\x2f\x31\x01"                      # the OpenEXR magic number
-    folder = os.path.join(os.environ.get("TMPDIR", "/tmp"), f"shadelab-test-exr-{os.getpid()}")
-    os.makedirs(folder, exist_ok=True)
-    path = os.path.join(folder, "s.exr")
-    with open(path, "wb") as f:
-        f.write(r.content)
-    linear = np.array(mi.Bitmap(path))
-    os.unlink(path)
-    os.rmdir(folder)
+    linear = exr_array(r.content)
     assert linear.shape == (32, 32, 4)
     from shadelab.imageio import to_srgb8
     # The EXR at +1 stop, tone mapped, is the PNG at +1 stop.
@@ -343,3 +346,17 @@ def test_bad_view_requests_get_a_4xx_one_line_error(client, path, body, status):
     r = client.post(path, json=body)
     assert r.status_code == status, r.text
     assert "\n" not in r.json()["error"]
+
+
+def test_the_difference_image_is_lit_from_the_same_place_as_the_spheres(client):
+    light = {"light_theta_deg": 60.0, "light_phi_deg": 180.0, "width": 32, "spp": 4}
+    a, b = {"model": "phong", "params": {"exponent": 40.0}}, {"model": "disney"}
+    exr = []
+    for side in (a, b):
+        r = client.post("/api/sphere", json={**side, **light, "format": "exr"})
+        exr.append(exr_array(r.content)[..., :3])
+    peak = float(client.post("/api/difference", json={"a": a, "b": b, **light}).headers["x-difference-peak"])
+    assert peak == pytest.approx(np.abs(exr[0] - exr[1]).max(), rel=1e-4)
+    default = float(client.post("/api/difference", json={"a": a, "b": b, "width": 32, "spp": 4})
+                    .headers["x-difference-peak"])
+    assert default != pytest.approx(peak, rel=1e-3)       # the key light is elsewhere

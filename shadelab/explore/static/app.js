@@ -111,6 +111,7 @@ const compare = new View(async () => {
   $("caption-a").textContent = label(layerA);
   if (!layerB || layerB === layerA) { status("add a second material (add material) and choose it to compare with"); return; }
   $("caption-b").textContent = label(layerB);
+  status("");
   const a = material(layerA), b = material(layerB), o = options();
   const body = { ...incidence(), n: 361, cosine: o.cosine };
   const [sa, sb] = await Promise.all([json("/api/slice", { ...a, ...body }), json("/api/slice", { ...b, ...body })]);
@@ -131,7 +132,8 @@ const compare = new View(async () => {
     light_phi_deg: num("phi-i"), exposure: num("exposure") };
   await showImage($("sphere-a"), await api("/api/sphere", { ...a, ...image }), 32);
   await showImage($("sphere-b"), await api("/api/sphere", { ...b, ...image }), 32);
-  const d = await api("/api/difference", { a, b, width: 256, light: $("light").value, spp: 32 });
+  const d = await api("/api/difference", { a, b, width: 256, light: $("light").value, spp: 32,
+    light_theta_deg: num("theta-i"), light_phi_deg: num("phi-i") });
   $("diff-peak").textContent = d.headers.get("X-Difference-Peak");
   await showImage($("sphere-diff"), d, 32);
 });

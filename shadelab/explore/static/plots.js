@@ -10,8 +10,8 @@ const GAP = [120, 130, 150];      // the image slice's cells with no direction p
 const DASHES = ["solid", "dash", "dot", "dashdot", "longdash", "longdashdot"];
 
 export const layout = (extra) => Object.assign({
-  margin: { l: 55, r: 12, t: 12, b: 92 },
-  legend: { orientation: "h", x: 0, y: -0.26, yanchor: "top", font: { size: 10 } },
+  margin: { l: 55, r: 12, t: 12, b: 100 },
+  legend: { orientation: "h", x: 0, y: -0.32, yanchor: "top", font: { size: 10 } },
 }, extra);
 export const plotConfig = { displaylogo: false, responsive: false,
   toImageButtonOptions: { format: "png", scale: 2 } };
