@@ -7,6 +7,7 @@ For every scene, at its own film scaled to at most 256 pixels a side and 16 spp 
 renders, where the planner's cost weighs most):
 
     <scene> wall render/--full     planned_s   full_s    ratio   (target <= 1.05)
+    <scene> plan s / --full wall s plan_s      full_s    ratio   (what planning adds)
     <scene> mae vs mitsuba         ours        noise     ratio   (target <= 1.5)
 
 The wall times are whole processes (`python -m shadelab render`, interpreter start, loading,
@@ -68,7 +69,8 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as folder:
         for name, path in cases:
             shadelab.set_variant("llvm_ad_rgb")
-            variant = planner.plan_scene(path).plan.variant
+            planned_scene = planner.plan_scene(path)
+            variant = planned_scene.plan.variant
             width, height = film_size(path)
             common = [path, "--spp", str(SPP), "--res", f"{width}x{height}"]
             out = os.path.join(folder, name.replace(" ", "_"))
@@ -76,6 +78,9 @@ def main() -> None:
                 [["render", *common, "-o", out], ["render", *common, "--full", "--variant", variant, "-o", out + "_full"]],
                 runs=1 if bench.quick else 3)
             ratios.append(bench.line(f"{name} wall render/--full", planned, full))
+            # What planning itself costs (reading, inspecting, deciding; in this process, so
+            # without its first kernel compilation), against the whole --full command.
+            bench.line(f"{name} plan s / --full wall s", planned_scene.plan_seconds, full)
             error = noise = float("nan")
             if not bench.quick:
                 image = np.array(mi.Bitmap(out + ".exr"), dtype=np.float64)[..., :3]
