@@ -1,5 +1,5 @@
 """Mitsuba's built-in BSDFs that shadelab's fitter and explorer set, declared as shadelab's
-own plugins are (`shadelab.plugins.params.Param`): kind, range, default, doc.
+own plugins are (`shadelab.plugins.declare.Param`): kind, range, default, doc.
 
 Mitsuba's C++ plugins keep their ranges in their code and their reference pages; shadelab
 needs them as data in two places, the image fitter (which keeps a parameter in its range:
@@ -8,7 +8,10 @@ them here, and `declared_range` answers for a parameter name across shadelab's p
 these built-ins, so a range is written once. Ranges follow Mitsuba 3's plugin reference
 (``principled``: every weight in [0, 1]; an IOR or a roughness alpha: positive).
 
-This module defines no PLUGINS dict: it registers nothing.
+It sits at the top of ``plugins/``, not beside a plugin module as the ``*_params`` modules
+do: these are not shadelab's plugins (``plugin_names`` does not list them), and
+`declared_range` is the one question asked of both sets. It defines no PLUGINS dict: it
+registers nothing.
 """
 from __future__ import annotations
 
@@ -16,7 +19,7 @@ import math
 
 from shadelab.errors import ShadelabError
 
-from .params import Param, declarations, plugin_names
+from .declare import Param, declarations, plugin_names
 
 
 def _unit(name, default, doc, kind="texture"):

@@ -4,7 +4,7 @@ Before Sphinx reads the sources (``builder-inited``) it writes, into folders git
 
 - ``reference/plugins/<name>.md``, one page per shadelab plugin: the plugin module's
   docstring (its formula, an XML example, how it samples), the parameter table from the
-  plugin's declarations (:func:`shadelab.plugins.params.parameter_table`, the one table
+  plugin's declarations (:func:`shadelab.plugins.tables.parameter_table`, the one table
   generator) and the math modules the plugin is built on, linked to their API pages;
 - ``validation/benchmarks/<topic>.md``, one page per committed benchmark result: the
   ``benchmarks/results/<topic>/summary.md`` that the benchmark wrote, included as it is, with
@@ -131,13 +131,16 @@ def plugin_modules() -> dict[str, tuple[str, object]]:
 
 
 def _math_modules(module) -> list[str]:
-    """The modules of shadelab.plugins without plugins (neither private nor the declarations)
-    whose names the plugin module imports: the math it is built on."""
+    """The modules of shadelab's plugin folders without plugins (neither private nor a
+    ``*_params`` declarations module) whose names the plugin module imports: the math it is
+    built on. The declarations' plumbing (``shadelab.plugins.reader``, ...) sits outside the
+    folders."""
     owners = {value.__name__ if isinstance(value, types.ModuleType) else getattr(value, "__module__", None)
               for value in vars(module).values()}
-    return sorted(o for o in owners if isinstance(o, str) and o.startswith("shadelab.plugins.")
+    folders = tuple(f"shadelab.plugins.{kind}." for kind in KINDS)
+    return sorted(o for o in owners if isinstance(o, str) and o.startswith(folders)
                   and o != module.__name__ and not o.rpartition(".")[2].startswith("_")
-                  and o != "shadelab.plugins.params" and not hasattr(sys.modules.get(o), "PLUGINS"))
+                  and not o.endswith("_params") and not hasattr(sys.modules.get(o), "PLUGINS"))
 
 
 def class_xml_example(cls) -> str | None:
@@ -153,7 +156,7 @@ def class_xml_example(cls) -> str | None:
 def plugin_page(name: str, kind: str, module) -> str:
     """The reference page of one plugin: its docstring, the formula of the math modules the
     docstring points to (``disney_math``), its XML example, its parameters, its math."""
-    from shadelab.plugins import params
+    from shadelab.plugins.tables import parameter_table
     summary = module.__doc__.strip().splitlines()[0]
     source = "plugins/" + module.__name__.removeprefix("shadelab.plugins.").replace(".", "/") + ".py"
     lines = [f"# `{name}`", "", f"*{KINDS[kind]}* — {summary}", "",
@@ -173,7 +176,7 @@ def plugin_page(name: str, kind: str, module) -> str:
               "Generated from the plugin's declarations: the validator checks every value "
               "against these ranges, and `∂` marks what `mi.traverse` exposes as "
               "differentiable ([what the kinds accept](../../guide/parameters.md)).", "",
-              params.parameter_table(name), ""]
+              parameter_table(name), ""]
     if math:
         lines += ["## The math it uses", "", *[f"- {{py:mod}}`{m}`" for m in math], ""]
     return "\n".join(lines)

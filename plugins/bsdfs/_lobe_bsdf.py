@@ -19,8 +19,9 @@ from typing import NamedTuple
 import drjit as dr
 import mitsuba as mi
 
-from shadelab.plugins.params import Reader, declarations, put_all
-from . import lobes
+from shadelab.plugins.reader import Reader, put_all
+
+from . import lobes, phong_params
 from .numerics import as_point2, as_vector
 
 
@@ -181,8 +182,8 @@ class PhongFamilyBSDF(LobeBSDF):
     A subclass supplies ``_specular_f(params, wi, wo)`` and ``_sampling_lobe(params, wi)``.
     """
 
-    NAME = "phong"          # the XML type, whose declarations (shadelab.plugins.params) are read
-    PARAMS = declarations(NAME)
+    NAME = "phong"          # the XML type, whose declarations are read
+    PARAMS = phong_params.PARAMS       # declared in phong_params.py, beside this file
 
     def __init__(self, props):
         LobeBSDF.__init__(self, props, n_lobes=1)

@@ -23,9 +23,7 @@ Front side only; wrap in ``twosided``.
 """
 import mitsuba as mi
 
-from shadelab.plugins.params import declarations
-
-from . import lobes
+from . import lobes, phong_params
 
 from ._lobe_bsdf import PhongFamilyBSDF, SamplingLobe, channel_mean
 
@@ -34,7 +32,7 @@ class BlinnPhongBSDF(PhongFamilyBSDF):
     """Blinn-Phong (``mode`` physical or classic); parameters as in the module docstring."""
 
     NAME = "blinnphong"
-    PARAMS = declarations(NAME)
+    PARAMS = phong_params.PARAMS       # declared in phong_params.py, beside this file
 
     def _specular_f(self, params, wi, wo):
         return lobes.blinn_phong_specular_f(wi, wo, params["ks"], params["exponent"], self.mode)

@@ -14,7 +14,9 @@ from shadelab.plugins.bsdfs.microfacet import (
     sample_vndf_GGX)
 from shadelab.plugins.bsdfs.numerics import (
     PROB_FLOOR, as_point2, as_vector, half_vector_up, reflect_about)
-from shadelab.plugins.params import Reader, declarations, put_all
+from shadelab.plugins.reader import Reader, put_all
+
+from . import disney_params
 
 # ---------------------------------------------------------------------------------------
 # The plugin
@@ -107,7 +109,7 @@ class DisneyBSDF(mi.BSDF):
     it is one-sided: zero below the surface.
     """
 
-    PARAMS = declarations("disney")
+    PARAMS = disney_params.PARAMS      # declared in disney_params.py, beside this file
 
     def __init__(self, props):
         mi.BSDF.__init__(self, props)

@@ -50,9 +50,9 @@ from shadelab.plugins.bsdfs.microfacet import (
     FT_dielectric, refraction_half_vector, schlick_weight)
 from shadelab.plugins.bsdfs.numerics import (
     COS_SUM_FLOOR, MAX_F0_FOR_ETA, PROB_FLOOR, half_vector_up, safe_div)
-from shadelab.plugins.params import defaults, find
+from shadelab.plugins.declare import defaults, find
 
-# Parameter defaults (declared in shadelab.plugins.params), those of Mitsuba's principled, so
+# Parameter defaults (declared in disney_params.py), those of Mitsuba's principled, so
 # that a scene can swap the two; spec_trans is optional (absent: a BRDF).
 DEFAULTS = {name: value for name, value in defaults("disney").items()
             if name not in ("spec_trans", "fresnel")}

@@ -42,15 +42,16 @@ import mitsuba as mi
 import numpy as np
 
 from shadelab.errors import ShadelabError
-from shadelab.plugins.params import Reader, check_values, declarations, put_all
+from shadelab.plugins.checks import check_values
+from shadelab.plugins.reader import Reader, put_all
 
-from . import lobes
+from . import lafortune_params, lobes
 
 from ._lobe_bsdf import LobeBSDF, SamplingLobe, channel_mean, opaque
 
 _LOBE_KEY = re.compile(r"lobe(\d+)_(\w+)$")
 # ks, cx, cy, cz, matrix, exponent: the lobe{i}_ templates of the declarations.
-_LOBE_FIELDS = tuple(p.name[len("lobe{i}_"):] for p in declarations("lafortune")
+_LOBE_FIELDS = tuple(p.name[len("lobe{i}_"):] for p in lafortune_params.PARAMS
                      if p.name.startswith("lobe{i}_"))
 # log(FLT_MAX): |C e|^p above exp(this) is infinite in float32.
 _LOG_FLOAT32_MAX = 88.7
@@ -65,7 +66,7 @@ class LafortuneBSDF(LobeBSDF):
     """Lafortune's generalised cosine lobes; parameters as in the module docstring."""
 
     NAME = "lafortune"
-    PARAMS = declarations(NAME)
+    PARAMS = lafortune_params.PARAMS   # declared in lafortune_params.py, beside this file
 
     def __init__(self, props):
         indices = self._lobe_indices(props)

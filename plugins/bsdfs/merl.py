@@ -30,9 +30,9 @@ import numpy as np
 
 from shadelab.errors import ShadelabError
 from shadelab import assets, merlfile
-from shadelab.plugins.params import Reader, declarations
+from shadelab.plugins.reader import Reader
 
-from . import merl_math
+from . import merl_math, merl_params
 from .lobes import front_facing
 from .numerics import DIV_FLOOR, as_point2, as_vector, safe_normalize
 
@@ -56,7 +56,7 @@ def normal_albedo(values) -> np.ndarray:
 class MERLBSDF(mi.BSDF):
     """A measured MERL table; parameters as in the module docstring."""
 
-    PARAMS = declarations(NAME)
+    PARAMS = merl_params.PARAMS        # declared in merl_params.py, beside this file
 
     def __init__(self, props):
         mi.BSDF.__init__(self, props)

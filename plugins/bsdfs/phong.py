@@ -21,9 +21,7 @@ Sampled as a mixture of cosine-weighted diffuse sampling and a cosine-power lobe
 r, weighted by their estimated albedos (k_d and k_s cos(theta_e)); with k_s = 0 it samples
 and weights exactly as Mitsuba's ``diffuse``. Front side only; wrap in ``twosided``.
 """
-from shadelab.plugins.params import declarations
-
-from . import lobes
+from . import lobes, phong_params
 
 from ._lobe_bsdf import PhongFamilyBSDF, SamplingLobe, channel_mean
 
@@ -32,7 +30,7 @@ class PhongBSDF(PhongFamilyBSDF):
     """Phong (``mode`` physical or classic); parameters as in the module docstring."""
 
     NAME = "phong"
-    PARAMS = declarations(NAME)
+    PARAMS = phong_params.PARAMS       # declared in phong_params.py, beside this file
 
     def _specular_f(self, params, wi, wo):
         return lobes.phong_specular_f(wi, wo, params["ks"], params["exponent"], self.mode)

@@ -28,7 +28,7 @@ import mitsuba as mi
 import numpy as np
 
 from shadelab.errors import ShadelabError
-from shadelab.plugins.params import Reader, put_all
+from shadelab.plugins.reader import Reader, put_all
 
 
 # The variant's float32 epsilon (dr.epsilon takes only Dr.Jit types, and mi.Float is a
@@ -67,7 +67,7 @@ def light_to_world(props, name: str):
     """The light's local-to-world transform: ``to_world``, or ``position`` (+ ``target``, ``up``).
 
     With ``position`` alone the light points down (-z in world), the usual ceiling lamp.
-    Every placement value is checked finite (shadelab.plugins.params).
+    Every placement value is checked finite (shadelab.plugins.checks).
     """
     read = Reader(props, name)
     for key in ("position", "target", "up", "to_world"):

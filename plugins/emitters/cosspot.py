@@ -37,9 +37,10 @@ import math
 import drjit as dr
 import mitsuba as mi
 
-from shadelab.plugins.params import Reader, declarations, put_all
+from shadelab.plugins.reader import Reader, put_all
 
 from . import _point_light as pl
+from . import cosspot_params
 
 # The cutoff cosine is clamped at this from below so that log(cos theta) stays finite (and
 # so do gradients) at a 90-degree cutoff; it changes I by at most 1e-7 I_0.
@@ -123,7 +124,7 @@ class CosSpot(pl.PointLight):
     """Spot light with the course's (cos^n alpha - cos theta) / (1 - cos theta) falloff."""
 
     NAME = "cosspot"
-    PARAMS = declarations(NAME)
+    PARAMS = cosspot_params.PARAMS     # declared in cosspot_params.py, beside this file
 
     def __init__(self, props):
         pl.PointLight.__init__(self, props, self.NAME)

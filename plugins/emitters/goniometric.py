@@ -62,10 +62,10 @@ import mitsuba as mi
 import numpy as np
 
 from shadelab.errors import ShadelabError
-from shadelab.plugins.params import Reader, declarations
+from shadelab.plugins.reader import Reader
 
 from . import _point_light as pl
-from . import ies
+from . import goniometric_params, ies
 
 LUMENS_PER_WATT = 683.0
 
@@ -199,7 +199,7 @@ class Goniometric(pl.PointLight):
     """Point light with a tabulated (IES) intensity distribution, bilinearly interpolated."""
 
     NAME = "goniometric"
-    PARAMS = declarations(NAME)
+    PARAMS = goniometric_params.PARAMS  # declared in goniometric_params.py, beside this file
 
     def __init__(self, props):
         pl.PointLight.__init__(self, props, self.NAME)

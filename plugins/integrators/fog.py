@@ -15,7 +15,10 @@ import drjit as dr
 import mitsuba as mi
 
 from shadelab.errors import ShadelabError
-from shadelab.plugins.params import Reader, declarations, find
+from shadelab.plugins.declare import find
+from shadelab.plugins.reader import Reader
+
+from . import fog_params
 
 FOG_MODES = find("fog", "mode").choices
 
@@ -89,7 +92,7 @@ class FogIntegrator(mi.SamplingIntegrator):
         </integrator>
     """
 
-    PARAMS = declarations("fog")
+    PARAMS = fog_params.PARAMS         # declared in fog_params.py, beside this file
 
     def __init__(self, props):
         super().__init__(props)

@@ -8,8 +8,11 @@ from __future__ import annotations
 import drjit as dr
 import mitsuba as mi
 
-from shadelab.plugins.params import Reader, declarations, find
+from shadelab.plugins.declare import find
+from shadelab.plugins.reader import Reader
 from shadelab.plugins.integrators.lighting import make_point, shade_point, shading_frame, visible_emission
+
+from . import local_params
 
 SHADING_MODES = find("local", "shading").choices
 
@@ -134,7 +137,7 @@ class LocalIntegrator(mi.SamplingIntegrator):
         </integrator>
     """
 
-    PARAMS = declarations("local")
+    PARAMS = local_params.PARAMS       # declared in local_params.py, beside this file
 
     def __init__(self, props):
         super().__init__(props)
