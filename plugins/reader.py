@@ -19,6 +19,9 @@ from .checks import check_values
 from .declare import Param, find
 from .textures import check_texture
 
+# The XML tag of each value kind, for the hint of a property given as the wrong type.
+_XML_TAG = {"float": "float", "int": "integer", "bool": "boolean", "string": "string"}
+
 
 class Reader:
     """A plugin's Mitsuba Properties, read and validated through its declarations.
