@@ -18,7 +18,7 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 
 from . import assets, xmlscene
-from .errors import ShadelabError
+from .errors import ShadelabError, unwrap_plugin_error
 
 
 def _scenes_dir() -> str:
@@ -160,7 +160,9 @@ def blame_define(path: str, defines: dict[str, str], message: str, text: str | N
         culprit = next((k for k, v in defines.items() if str(v) and (f"'{v}'" in message or
                                                                      f"= {v} " in message)), None)
     if culprit is None:
-        return f"{path}: {message}"
+        # A plugin's refusal unwrapped by the XML loader already names the file and its line.
+        located = message.startswith((f"{path}:", f"{os.path.abspath(path)}:"))
+        return message if located else f"{path}: {message}"
     at = _XML_AT.search(message)
     where = f"{at.group('file') or at.group('file2')}:{at.group('line') or at.group('line2')}" if at else path
     reason = _XML_AT.sub("", message)
@@ -194,7 +196,10 @@ def _load_xml(path: str, defines: dict[str, str]):
             raise ShadelabError(f"{path}: unknown plugin type '{m.group(1)}' "
                                 f"({msg.split(': [')[0]}); use a Mitsuba built-in or a shadelab "
                                 f"plugin ({extra})") from None
-        raise load_error(path, defines, e, text) from None
+        error = load_error(path, defines, e, text)
+        if not str(error).startswith("-D ") and unwrap_plugin_error(e) is not None:
+            raise                # a plugin's own refusal: the CLI prints its line, --debug the traceback
+        raise error from None
 
 
 def _coerce(value: str):

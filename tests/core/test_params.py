@@ -423,7 +423,9 @@ def test_python_scene_error_names_the_file(tmp_path, capsys):
                     '"bsdf": {"type": "phong", "exponent": e}}}\n')
     assert cli.main(["render", str(path), "-D", "e=nan", "--full", "-o", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err.strip()
-    assert err.startswith(f"shadelab render: error: {path}: phong: exponent = nan is not a number")
+    # The -D value is what the user typed wrong: the line blames it (issue 25), then the plugin's refusal.
+    assert err.startswith(f"shadelab render: error: -D e=nan is refused by {path}: phong: exponent = nan "
+                          "is not a number")
     assert len(err.splitlines()) == 1
 
 
