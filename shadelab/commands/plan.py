@@ -27,8 +27,10 @@ def add_arguments(parser) -> None:
     add_plan_arguments(parser)
     parser.add_argument("--no-pilot", action="store_true", help="skip the pilot renders (decisions only)")
     parser.add_argument("--error", type=error_target, metavar="E",
-                        help="plan for render --error E: an error budget may also drop effects whose "
-                             "measured bias fits in a third of E, and the plan predicts the spp and time")
+                        help="plan for render --error E: the plan predicts the spp and time")
+    parser.add_argument("--budget", action="store_true",
+                        help="with --error: an error budget may also drop effects whose bias, measured "
+                             "by pilot renders, fits in a third of E (as render --error E --budget)")
     parser.add_argument("--seed", type=seed_int, default=0,
                         help="with --error: the seed of the render whose cost is predicted (default 0)")
     parser.add_argument("--json", action="store_true", help="print the plan as JSON (effect -> decision)")
@@ -64,11 +66,13 @@ def run(args) -> int:
         return 0
     planned = planner.plan_scene(args.scene, parse_defines(args.defines), args.variant,
                                  upgrade=not args.no_upgrade)
+    if args.budget and args.error is None:
+        raise ShadelabError("--budget spends an error target: add --error E (e.g. --error 0.01)")
     if args.error is not None:
         if args.no_pilot:
             raise ShadelabError("--error measures the budget and the prediction with pilot renders; "
                                 "drop --no-pilot")
-        planned = planner.apply_budget(planned, args.error)
+        planned = planner.apply_budget(planned, args.error, measure=args.budget)
     if args.json:
         print(json.dumps(planned.plan.golden(), indent=2))
         return 0

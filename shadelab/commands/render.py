@@ -83,6 +83,10 @@ def add_arguments(parser) -> None:
     accuracy.add_argument("--max-time", type=time_limit, metavar="S",
                           help="with --error: start no round of passes that would end after S seconds "
                                "(the first round always runs); the first cap reached stops the render")
+    accuracy.add_argument("--budget", action="store_true",
+                          help="with --error: let the planner also drop effects whose bias, measured by "
+                               "pilot renders, fits in a third of E (deeper bounces, a spectral upgrade); "
+                               "the pilots cost seconds, so it pays on long renders only")
     accuracy.add_argument("--uniform", action="store_true",
                           help="with --error: every pixel gets every sample (default: adaptive, where the "
                                "integrator and film allow it)")
@@ -147,7 +151,7 @@ def load_for_render(args, defines) -> tuple[object, object, str, str, float | No
     planned = planner.plan_scene(args.scene, defines, args.variant, upgrade=not args.no_upgrade)
     noise = None
     if args.error is not None:     # an error budget: effects whose measured bias fits in it go too
-        planned = planner.apply_budget(planned, args.error)
+        planned = planner.apply_budget(planned, args.error, measure=args.budget)
         noise = planned.plan.budget.noise_target
     return (planned.scene, planned.integrator(), planned.plan.variant, planner.summary_suffix(planned.plan),
             noise)
@@ -170,7 +174,7 @@ def check_accuracy_options(args) -> None:
     say the same thing twice."""
     if args.error is None:
         for flag, value in (("--max-spp", args.max_spp), ("--max-time", args.max_time),
-                            ("--uniform", args.uniform or None)):
+                            ("--uniform", args.uniform or None), ("--budget", args.budget or None)):
             if value is not None:
                 raise ShadelabError(f"{flag} caps a render to an error target: add --error E (e.g. --error 0.01)")
         return

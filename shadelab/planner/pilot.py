@@ -43,18 +43,20 @@ def step_bias(before, after, scale: float) -> float:
     return bias_bound(before[0] - after[0], before[1] - after[1], scale)
 
 
-def apply_budget(planned: Planned, target: float, spp: int = BIAS_SPP) -> Planned:
+def apply_budget(planned: Planned, target: float, spp: int = BIAS_SPP, measure: bool = True) -> Planned:
     """``planned`` with the effects dropped that the error budget of ``target`` allows,
     measured on the pilot film (the rule is `budget`'s). The colour goes first (a spectral
     upgrade costs the most time to an error), then the depth, measured in the variant the
     colour left. A dropped upgrade leaves the scene loaded, and the variant set, in the
-    default variant."""
+    default variant. ``measure=False`` (no ``--budget``): the plan stays exact, the whole
+    target is noise; the bias pilots cost 6-15 s measured here, more than they save on a
+    short render."""
     import shadelab
     start = time.perf_counter()
     plan, scene = planned.plan, planned.scene
     budget = Budget(target)
-    depths = depth_candidates(plan)
-    default = colour_candidate(plan, planned.source.facts())
+    depths = depth_candidates(plan) if measure else []
+    default = colour_candidate(plan, planned.source.facts()) if measure else None
     if not depths and default is None:
         return dataclasses.replace(planned, plan=apply_drops(plan, budget))
     with pilot_film(scene, BUDGET_MAX_SIDE):

@@ -118,18 +118,26 @@ def test_budget_render_is_within_the_target_of_a_converged_reference(capsys):
 
 
 def test_plan_predicts_what_render_predicts(capsys):
-    assert cli.main(["plan", ROOM, "--error", "0.05"]) == 0
+    assert cli.main(["plan", ROOM, "--error", "0.05", "--budget"]) == 0
     table = capsys.readouterr().out
     assert "error budget (--error 5%)" in table and "max_depth unbounded ->" in table
     predicted = [ln for ln in table.splitlines() if ln.startswith("prediction")][0]
-    assert cli.main(["render", ROOM, "--error", "0.05", "-o", "room/"]) == 0
+    assert cli.main(["render", ROOM, "--error", "0.05", "--budget", "-o", "room/"]) == 0
     line = capsys.readouterr().out
     assert "(bias " in line and "budget 5%)" in line
     spp = predicted.split("predicted ")[1].split(" spp")[0]
     assert f"predicted {spp} spp" in line
 
 
-@pytest.mark.parametrize("argv", [["--error", "0"], ["--error", "nan"], ["--error", "0.05", "--no-pilot"]])
+def test_without_budget_the_plan_stays_exact(capsys):
+    """The bias pilots cost seconds: they run only when --budget asks for them."""
+    assert cli.main(["render", ROOM, "--error", "0.2", "-o", "room/"]) == 0
+    line = capsys.readouterr().out
+    assert "(bias " not in line and "max_depth unbounded ->" not in line
+
+
+@pytest.mark.parametrize("argv", [["--error", "0"], ["--error", "nan"], ["--error", "0.05", "--no-pilot"],
+                                  ["--budget"]])
 def test_bad_budget_input_is_one_line_exit_2(argv, capsys):
     with pytest.raises(SystemExit) as e:
         status = cli.main(["plan", ROOM, *argv])
