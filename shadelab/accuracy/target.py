@@ -42,7 +42,12 @@ DEFAULT_MAX_SPP = 65536       # per pixel, when --max-spp is not given
 FIRST_PASS_SPP = 4            # the first round: 4 passes of 4 spp (stratified samplers need a few)
 MAX_GROWTH = 3                # a round adds at most 3x the spp so far
 AIM = 1.05                    # rounds aim a little below the target, to save a round
-ADAPT_AFTER_SPP = 16
+# No pixel stops before 64 spp: the three contrasts of a pixel's four groups are uncorrelated,
+# but their squares are not where one rare bright sample carries the noise (a spot's edge: a
+# hit in one group moves all three alike), so a pixel that stops because its decision
+# pairing saw no hit also reports too little. Stopping at 16 spp left lights_spot_grid's
+# adaptive 3 % renders measured at 1.6x their estimate, at 64 spp 0.8-0.96x.
+ADAPT_AFTER_SPP = 64
 SMOOTH_RADIUS = 2
 
 

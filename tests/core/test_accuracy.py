@@ -65,11 +65,13 @@ def test_plain_render_estimate_matches_reference(name, spp):
 
 
 @pytest.mark.parametrize("adaptive", [False, True])
-def test_error_target_estimate_matches_reference(adaptive):
-    scene = _shipped("lights_area")
-    result = render_to_error(scene, Target(0.03, adaptive=adaptive), seed=5)
-    assert result.reached and result.error <= 0.036
-    ref = Reference(scene, 16 * result.spp, pass_spp=1024)
+@pytest.mark.parametrize("name,error,size", [("lights_area", 0.03, (40, 30)), ("lights_spot_grid", 0.1, (32, 24))])
+def test_error_target_estimate_matches_reference(name, error, size, adaptive):
+    """lights_spot_grid: a multijitter sampler and noise at the spots' edges."""
+    scene = _shipped(name, *size)
+    result = render_to_error(scene, Target(error, adaptive=adaptive), seed=5)
+    assert result.reached and result.error <= 1.2 * error
+    ref = Reference(scene, 16 * result.spp, pass_spp=4096)
     ratio = ref.error(result.image.astype(np.float64)) / result.error
     assert CALIBRATION[0] <= ratio <= CALIBRATION[1], ratio
     # the adaptive image is unbiased to well below its noise
@@ -170,3 +172,14 @@ def test_bad_accuracy_options_are_one_line_before_loading(args, capsys):
     assert exc.value.code == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "not found" not in err
+
+
+def test_sweep_renders_every_image_to_the_error_and_exits_3_short_of_it(tmp_path, capsys):
+    import json
+    out = tmp_path / "sweep"
+    code = run_cli("render", TINY, "--sweep", "albedo=0.3,0.7", "-o", out, "--workers", 1,
+                   "--error", 0.001, "--max-spp", 16)
+    assert code == 3 and "2 stopped at a cap short of --error 0.001" in capsys.readouterr().out
+    records = [json.loads((out / "combos" / n).read_text()) for n in os.listdir(out / "combos")]
+    assert len(records) == 2 and all(r["status"] == "ok" and r["reached"] is False for r in records)
+    assert all(0.001 < r["error"] < 1 and r["spp"] <= 16 for r in records)
