@@ -57,7 +57,7 @@ def render(scene, spp: int | None = None, seed: int = 0, pass_spp: int = 16,
     its own integrator or ``integrator`` (the effects plan's)."""
     import drjit as dr
     import mitsuba as mi
-    from .accuracy.estimate import GroupSums
+    from .accuracy.estimate import GroupSums, relative_error
 
     sensor_obj = scene.sensors()[sensor]
     spp = spp or sensor_obj.sampler().sample_count()
@@ -91,10 +91,10 @@ def render(scene, spp: int | None = None, seed: int = 0, pass_spp: int = 16,
         bar.close()
     seconds = time.perf_counter() - start
     image = halves.image()
-    variance = halves.variance()
+    variance = halves.variance()             # once: the error and the per-pixel error read it
     h, w = image.shape[:2]
     return RenderResult(image.astype(np.float32), spp, seconds, count, w, h,
-                        error=halves.error(image=image),
+                        error=None if variance is None else relative_error(variance, image),
                         pixel_error=None if variance is None else np.sqrt(variance.mean(axis=2)))
 
 
