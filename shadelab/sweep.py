@@ -105,9 +105,17 @@ def render_combo(spec: str, content: str, defines: dict, options: dict, threads:
         scene = planned.source.load(planned.plan.change) if planned.plan.change else planned.scene
         if options.get("res"):
             scenes.set_resolution(scene, *options["res"])
-        result = pipeline.render(scene, spp=options.get("spp"), seed=options.get("seed", 0))
+        goal = options.get("error")             # render --error: every image to the same error
+        if goal:
+            from .accuracy.target import DEFAULT_MAX_SPP, Target, render_to_error
+            result = render_to_error(scene, Target(goal["error"], goal["max_spp"] or DEFAULT_MAX_SPP,
+                                                   goal["max_time"], goal["adaptive"]),
+                                     seed=options.get("seed", 0))
+        else:
+            result = pipeline.render(scene, spp=options.get("spp"), seed=options.get("seed", 0))
         return {"parameters": defines, "status": "ok", "image": np.asarray(result.image, dtype=np.float32),
-                "seconds": time.perf_counter() - start}
+                "seconds": time.perf_counter() - start, "error": result.error, "spp": result.spp,
+                **({"reached": result.reached} if goal else {})}
     except MemoryError:                         # the worker's want: Dask retries it, a rerun too
         raise
     except Exception as e:                      # one combination's failure is its record
@@ -271,11 +279,17 @@ def run_command(args, defines: dict, resolution) -> int:
     sweeps = parse_sweeps(args.sweep)
     options = {"spp": args.spp, "res": list(resolution) if resolution else None, "seed": args.seed,
                "variant": getattr(args, "variant", None)}
+    if args.error is not None:      # only then in the options, so other sweeps keep their keys
+        options["error"] = {"error": args.error, "max_spp": args.max_spp or args.spp,
+                            "max_time": args.max_time, "adaptive": not args.uniform}
     rows = run_sweep(args.scene, sweeps, defines, options, args.output, args.workers, args.scheduler,
                      progress=getattr(args, "progress", False))
     failed = [r for r in rows if r["status"] != "ok"]
     lost = sum(1 for r in failed if r.get("retry"))
+    short = sum(1 for r in rows if r.get("reached") is False)
     print(f"wrote {os.path.join(args.output, 'sheet.png')}: {len(rows) - len(failed)} images"
           + (f", {len(failed)} failed: {failed[0]['status']}" if failed else "")
-          + (f"; {lost} of them lost their worker and were not stored: rerun to render them" if lost else ""))
-    return 1 if failed else 0       # the rest are kept; a script sees that not all rendered
+          + (f"; {lost} of them lost their worker and were not stored: rerun to render them" if lost else "")
+          + (f"; {short} stopped at a cap short of --error {args.error}" if short else ""))
+    # the rest are kept; a script sees that not all rendered (1), or not all to the error (3)
+    return 1 if failed else 3 if short else 0
