@@ -8,13 +8,16 @@
 Data: :class:`BRDFSamples` (npz/CSV), :func:`sample_bsdf` (any Mitsuba BSDF, RGL
 ``measured`` files included), :func:`load_merl` / :func:`write_merl` (MERL .binary).
 Models are the plugins' own math (``phong``, ``blinnphong``, ``lafortune``, ``disney``).
-From images: :func:`fit_image` differentiates renders of a known scene (:class:`ImageFitResult`).
+From images: :func:`fit_image` differentiates renders of a known scene (settings:
+:class:`ImageFitOptions`; result: :class:`ImageFitResult`).
 """
 from .bsdfs import bsdf_function, load_bsdf, sample_bsdf
 from .merl import MERL, load_merl, write_merl
 from .optimize import FitResult, Objective, fit
-from .image import ImageFitResult, fit_image
+from .image import fit_image
+from .image_options import ImageFitOptions
+from .image_result import ImageFitResult
 from .samples import BRDFSamples
 
 __all__ = ["BRDFSamples", "sample_bsdf", "bsdf_function", "load_bsdf", "MERL", "load_merl",
-           "write_merl", "fit", "FitResult", "Objective", "fit_image", "ImageFitResult"]
+           "write_merl", "fit", "FitResult", "Objective", "fit_image", "ImageFitOptions", "ImageFitResult"]

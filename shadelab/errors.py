@@ -81,3 +81,23 @@ def unwrap_plugin_error(error: BaseException) -> ShadelabError | None:
         scene = _SCENE_FILE.match(text)
         return ShadelabError(f"{scene.group('file')}: {message}" if scene else message)
     return None
+
+
+# Mitsuba's own loader text: "[file.cpp:123] " source locations, the exception's type, and
+# the dictionary node that mi.load_dict names "root".
+_SOURCE_LOCATION = re.compile(r"\[[^\]]*\.cpp:\d+\]\s*")
+_ERROR_TYPE = re.compile(r"^\w+Error: ")
+_ROOT_NODE = re.compile(r'(While loading dictionary node|At dictionary node) "root":\s*')
+
+
+def loader_reason(error: BaseException) -> str:
+    """Why Mitsuba's loader refused a dictionary, on one line: the last line of its text (with
+    the one before when the last lists a property: 'Found 1 unreferenced property ...:' then
+    '- integer "shininess": 3'), without source locations, the error's type or the root node.
+
+    For an error that carries no plugin's ShadelabError (see :func:`unwrap_plugin_error`)."""
+    lines = [line.strip() for line in str(error).splitlines()
+             if line.strip() and not line.strip().startswith(("File ", "Traceback"))]
+    text = " ".join(lines[-2:] if len(lines) > 1 and lines[-1].startswith("- ") else lines[-1:])
+    text = _ERROR_TYPE.sub("", _SOURCE_LOCATION.sub("", text))
+    return _ROOT_NODE.sub("", text).replace("unknown plugin of type", "plugin")

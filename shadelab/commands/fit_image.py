@@ -17,7 +17,7 @@ import os
 
 from .. import imageio
 from ..errors import ShadelabError
-from ..fit.image import LOSSES
+from ..fit.image_losses import LOSSES
 from ..fit.image_models import MODELS
 from ..fit.models import MAX_LOBES
 from .options import add_fit_outputs, bounded_int, fit_outputs, parse_defines, positive_int, run_interruptible, seed_int

@@ -244,7 +244,7 @@ def test_a_wrapper_of_two_bsdfs_is_one_line():
 def test_a_builtin_is_named_by_its_class_whatever_its_textures():
     """principled's string form starts with its base colour's type: an rgb base colour
     named the fitted model 'Principled BSDF :', whose XML and JSON did not load."""
-    from shadelab.fit.image import plugin_name
+    from shadelab.fit.image_problem import plugin_name
     assert plugin_name(mi.load_dict({"type": "principled", "base_color": {"type": "rgb", "value": [0.1, 0.2, 0.3]}})) \
         == "principled"
     assert plugin_name(mi.load_dict({"type": "roughconductor"})) == "roughconductor"

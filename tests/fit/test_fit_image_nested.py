@@ -7,7 +7,8 @@ import pytest
 
 from shadelab.errors import ShadelabError
 from shadelab.fit import fit_image
-from shadelab.fit.image import _final_loss, _loss, _Problem
+from shadelab.fit.image_losses import final_loss, render_loss
+from shadelab.fit.image_problem import ImageProblem
 from shadelab.fit.image_demo import render_views, sphere_scene
 from shadelab.fit.image_models import lafortune_children, lafortune_from_phong
 from shadelab.fit.image_params import axis_lr_scale, lafortune_gauge
@@ -76,11 +77,11 @@ def test_final_loss_leaves_out_the_render_noise():
     estimate (two independent renders) is near 0, a single render's loss is not."""
     truth = {"type": "disney", "base_color": {"type": "rgb", "value": [0.6, 0.4, 0.2]}, "roughness": 0.5}
     target = render_views(sphere_scene(truth, res=48), spp=1024)[0]
-    problem = _Problem(sphere_scene(truth, res=48), target, "material", None, None, 2, "object")
+    problem = ImageProblem(sphere_scene(truth, res=48), target, "material", None, None, 2, "object")
     integrator = mi.load_dict({"type": "prb", "max_depth": 6})
     with dr.suspend_grad():
-        noisy = np.mean([float(_loss(problem, "l2", integrator, 16, s).array[0]) for s in range(4)])
-    unbiased = np.mean([_final_loss(problem, "l2", integrator, 16, s) for s in range(4)])
+        noisy = np.mean([float(render_loss(problem, "l2", integrator, 16, s).array[0]) for s in range(4)])
+    unbiased = np.mean([final_loss(problem, "l2", integrator, 16, s) for s in range(4)])
     assert abs(unbiased) < 0.15 * noisy, (unbiased, noisy)
 
 
