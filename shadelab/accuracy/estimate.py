@@ -22,8 +22,11 @@ against (Q1 + Q2). The image and the three differences are the orthogonal contra
 four group means (the Hadamard rows (1,1,1,1), (1,1,-1,-1), (1,-1,1,-1), (1,-1,-1,1)):
 uncorrelated for any noise, independent for Gaussian noise, so a decision taken when its
 pairing happens to look small neither makes the reported estimate small nor biases the
-image; and the report has two degrees of freedom per pixel and channel, not one. tests/core/test_accuracy.py checks both against
-references.
+image; and the report has two degrees of freedom per pixel and channel, not one. Their
+squares are correlated where one rare bright sample carries a pixel's noise (it moves all
+three contrasts alike), which is why shadelab.accuracy.target stops no pixel before
+ADAPT_AFTER_SPP samples. tests/core/test_accuracy.py and benchmarks/bench_error.py check
+the estimate against references.
 """
 from __future__ import annotations
 
