@@ -10,7 +10,7 @@ from pydantic import BaseModel, Field
 
 from . import models, render, views
 
-Light = Literal["point", "directional", "studio"]
+Light = Literal[render.LIGHTS]
 
 
 class Material(BaseModel):
@@ -30,12 +30,12 @@ class Lobe(Material):
     phi_i_deg: float = Field(0.0, ge=-360.0, le=360.0)
     n_theta: int = Field(32, ge=2, le=models.MAX_LOBE)
     n_phi: int = Field(64, ge=3, le=models.MAX_LOBE)
-    scale: Literal["linear", "normalised", "log"] = "linear"
+    scale: Literal[views.LOBE_SCALES] = "linear"
     cosine: bool = False
 
 
 class HalfDiff(Material):
-    vary: Literal["theta_h", "theta_d"] = "theta_h"
+    vary: Literal[views.HALF_DIFF_AXES] = "theta_h"
     theta_h_deg: float = Field(0.0, ge=0.0, le=90.0)
     theta_d_deg: float = Field(30.0, ge=0.0, le=90.0)
     phi_d_deg: float = Field(90.0, ge=-360.0, le=360.0)
@@ -80,6 +80,6 @@ class Difference(BaseModel):
 
 class Shading(Material):
     n: int = Field(5, ge=1, le=64)
-    shading: Literal["flat", "gouraud", "pixel"] = "gouraud"
+    shading: Literal[render.SHADINGS] = "gouraud"
     width: int = Field(256, ge=8, le=render.MAX_WIDTH)
     spp: int = Field(4, ge=1, le=64)

@@ -11,7 +11,7 @@
                         -> {angle_deg, f: [theta_d][theta_h][r, g, b], luminance}
 
 Measured materials (RGL, MERL, XML) answer every view: their loaded BSDF is evaluated the
-same way. The sizes are bounded by the fields' limits below.
+same way. Every size is bounded by its field's limit (bodies.py): a larger request is a 422.
 """
 from __future__ import annotations
 
@@ -55,7 +55,7 @@ def add_view_routes(app, explorer) -> None:
             angle, f = views.half_diff_curve(brdf(req), req.vary, req.theta_h_deg, req.theta_d_deg,
                                              req.phi_d_deg, req.n, req.cosine)
             return {"model": req.model, "vary": req.vary, "angle_deg": angle.tolist(), **_values(f)}
-        return await explorer.run(work, priority=URGENT, request=request)
+        return await explorer.run(work, priority=NORMAL, request=request)
 
     @app.post("/api/halfdiff/image")
     async def half_diff_image(req: HalfDiffImage, request: Request):

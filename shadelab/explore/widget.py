@@ -19,8 +19,11 @@ import atexit
 import os
 import threading
 
-import anywidget
-import traitlets
+try:
+    import anywidget
+    import traitlets
+except ImportError as e:            # the [explore] extra brings it
+    raise ImportError("shadelab.explore.widget needs anywidget: pip install 'shadelab[explore]'") from e
 
 from shadelab.errors import ShadelabError
 

@@ -28,17 +28,20 @@ const perLayer = (path, extra) => Promise.all(visibleLayers().map((layer) =>
     index: state.layers.indexOf(layer) }))));
 
 // --- the material tab's views --------------------------------------------------------------
-let lastSlices = [];
 const slice = lazy(new View(async () => {
   const o = options();
-  const slices = await perLayer("/api/slice", { ...incidence(), n: 361, cosine: o.cosine });
-  lastSlices = slices;
-  const traces = slices.flatMap((s) => plots.curves(s.answer.theta_o_deg, s.answer, s.layer, s.index, o));
-  const y = o.cosine ? "f cos θo (1/sr)" : "f (1/sr)";
-  await plots.drawCurves($("slice"), traces, "θo (degrees)", y, o, {
-    xaxis: { title: { text: "θo (degrees)" }, range: [-90, 90] },
-    shapes: [{ type: "line", x0: num("theta-i"), x1: num("theta-i"), yref: "paper", y0: 0, y1: 1,
-      line: { color: "#aaa", dash: "dot", width: 1 } }] });
+  let slices;
+  try {
+    slices = await perLayer("/api/slice", { ...incidence(), n: 361, cosine: o.cosine });
+    const traces = slices.flatMap((s) => plots.curves(s.answer.theta_o_deg, s.answer, s.layer, s.index, o));
+    const y = o.cosine ? "f cos θo (1/sr)" : "f (1/sr)";
+    await plots.drawCurves($("slice"), traces, "θo (degrees)", y, o, {
+      xaxis: { title: { text: "θo (degrees)" }, range: [-90, 90] },
+      shapes: [{ type: "line", x0: num("theta-i"), x1: num("theta-i"), yref: "paper", y0: 0, y1: 1,
+        line: { color: "#aaa", dash: "dot", width: 1 } }] });
+  } finally {
+    askDeferred();          // the heavier views once the slice is drawn (or failed)
+  }
   await plots.drawPolar($("polar"), slices.map((s) => ({ x: s.answer.theta_o_deg, ...s })), o);
   status("");
 }, $("slice")));
@@ -164,14 +167,30 @@ const shading = new View(async (view) => {
 // For scripts and tests: whether every view has drawn the newest state.
 const allViews = [slice, thetaH, thetaD, imageSlice, lobe, sphere, albedo, compare, spot, ies, shading];
 let started = false;       // main() has built the page and asked for every view
-window.shadelabExplore = { idle: () => started && allViews.every(settled), state };
+window.shadelabExplore = { idle: () => started && deferred.size === 0 && allViews.every(settled), state };
 
 // Requests queue on the server's one Mitsuba thread in this order: the slice and the fast
 // sphere first, the refined sphere after the lobe and the albedo.
 const tabViews = { material: [slice, sphere, thetaH, thetaD, lobe, imageSlice, albedo], compare: [compare],
   lights: [spot, ies], shading: [shading] };
+// On the material tab the slice and the fast sphere go first; the other views are asked
+// once the slice is drawn, so that their answers and their drawing do not hold it up.
+const FIRST = [slice, sphere];
+const deferred = new Set();
+function askDeferred() {
+  const views = [...deferred];
+  deferred.clear();
+  views.forEach(ask);
+}
 function refresh(views) {
-  (views || tabViews[state.tab]).forEach(ask);
+  const list = views || tabViews[state.tab];
+  if (state.tab === "material" && list.includes(slice)) {
+    list.filter((v) => FIRST.includes(v)).forEach(ask);
+    list.filter((v) => !FIRST.includes(v)).forEach((v) => deferred.add(v));
+    if (!slice.busy) askDeferred();          // the slice is off screen: nothing to wait for
+  } else {
+    list.forEach(ask);
+  }
   history.replaceState(null, "", permalinkHash());
 }
 controls.wire(() => { $("xml").value = ""; refresh(); }, () => { fillCompare(); refresh(); });
