@@ -570,32 +570,3 @@ def _ranking_plot(path, losses, labels, loss_name):
     fig.savefig(buffer, dpi=110)
     plt.close(fig)
     atomic_write(path, buffer.getvalue())
-
-
-# --------------------------------------------------------------------------- the command
-
-def wanted(args) -> bool:
-    """Whether ``shadelab fit`` runs a batch: several sources, a folder, --models, a cluster."""
-    return (len(args.source) > 1 or any(os.path.isdir(s) for s in args.source) or args.models is not None
-            or args.workers is not None or args.scheduler is not None)
-
-
-def run_command(args) -> int:
-    from shadelab.fit.sources import find_sources
-    if args.output == "fitted.json":
-        raise ShadelabError("a batch writes a folder: give it with -o OUTDIR")
-    if args.xml or args.plot:
-        raise ShadelabError("--xml and --plot name one fit's files; a batch writes every fit's under OUTDIR/fits")
-    specs = parse_models(args.models or (f"lafortune:{args.lobes}" if args.model == "lafortune" else args.model))
-    options = {"samples": args.samples, "seed": args.seed, "loss": args.loss, "matrix": args.matrix,
-               "iterations": args.iterations, "restarts": args.restarts, "max_theta": args.max_theta}
-    rows = run_batch(find_sources(args.source), specs, options, args.output, args.workers, args.scheduler,
-                     progress=getattr(args, "progress", False))
-    failed = [r for r in rows if r["status"] != "ok"]
-    lost = sum(1 for r in failed if r.get("retry"))
-    reused = sum(1 for r in rows if r.get("reused"))
-    print(f"wrote {os.path.join(args.output, 'results.csv')} and README.md: {len(rows) - len(failed)} pairs "
-          f"fitted ({len(rows) - len(failed) - reused} by this run, {reused} reused)"
-          + (f", {len(failed)} failed (status in results.csv)" if failed else "")
-          + (f"; {lost} of them lost their worker and were not stored: rerun to fit them" if lost else ""))
-    return 1 if failed else 0       # the rest are kept; a script sees that not all fitted

@@ -2,7 +2,8 @@
 
 The outputs of one fit are committed as a unit (shadelab/imageio.py): a failure while writing
 them, SIGINT or SIGTERM leaves all of them or none, and no temporary file. Several sources
-(or --models) make a batch (shadelab/batch.py)."""
+(or --models) make a batch: :func:`_run_batch` hands the pairs to the Dask runner
+(shadelab/batch.py) and prints its last line."""
 from __future__ import annotations
 
 import json
@@ -12,7 +13,8 @@ import time
 from .. import imageio
 from ..errors import ShadelabError
 from ..fit.models import MAX_LOBES
-from .options import add_fit_outputs, bounded_int, fit_outputs, positive_int, run_interruptible, seed_int
+from .options import (add_fit_outputs, bounded_int, fit_is_batch, fit_outputs, positive_int, run_interruptible,
+                      seed_int)
 
 
 NAME = "fit"
@@ -67,9 +69,8 @@ def _run(args) -> int:
     began = time.perf_counter()
     if not 0 < args.max_theta <= 90:
         raise ShadelabError(f"--max-theta {args.max_theta}: give an angle in (0, 90] degrees")
-    from shadelab import batch
-    if batch.wanted(args):
-        return batch.run_command(args)
+    if fit_is_batch(args):
+        return _run_batch(args)
     args.source = args.source[0]
     outputs = output_paths(args)
     import shadelab
@@ -101,3 +102,26 @@ def _run(args) -> int:
         e.written = e.written or written
         raise
     return 0
+
+
+def _run_batch(args) -> int:
+    """Several sources or models: every pair on Dask (shadelab.batch), the tables under -o."""
+    from shadelab import batch
+    from shadelab.fit.sources import find_sources
+    if args.output == "fitted.json":
+        raise ShadelabError("a batch writes a folder: give it with -o OUTDIR")
+    if args.xml or args.plot:
+        raise ShadelabError("--xml and --plot name one fit's files; a batch writes every fit's under OUTDIR/fits")
+    specs = batch.parse_models(args.models or (f"lafortune:{args.lobes}" if args.model == "lafortune" else args.model))
+    options = {"samples": args.samples, "seed": args.seed, "loss": args.loss, "matrix": args.matrix,
+               "iterations": args.iterations, "restarts": args.restarts, "max_theta": args.max_theta}
+    rows = batch.run_batch(find_sources(args.source), specs, options, args.output, args.workers, args.scheduler,
+                           progress=getattr(args, "progress", False))
+    failed = [r for r in rows if r["status"] != "ok"]
+    lost = sum(1 for r in failed if r.get("retry"))
+    reused = sum(1 for r in rows if r.get("reused"))
+    print(f"wrote {os.path.join(args.output, 'results.csv')} and README.md: {len(rows) - len(failed)} pairs "
+          f"fitted ({len(rows) - len(failed) - reused} by this run, {reused} reused)"
+          + (f", {len(failed)} failed (status in results.csv)" if failed else "")
+          + (f"; {lost} of them lost their worker and were not stored: rerun to fit them" if lost else ""))
+    return 1 if failed else 0       # the rest are kept; a script sees that not all fitted

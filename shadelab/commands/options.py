@@ -171,14 +171,20 @@ def require_extra(extra: str, what: str) -> None:
                             f"pip install 'shadelab[{extra}]'")
 
 
+def fit_is_batch(args) -> bool:
+    """Whether ``shadelab fit`` runs a batch (shadelab.batch): several sources, a folder,
+    --models, --workers or a cluster."""
+    return (len(args.source) > 1 or any(os.path.isdir(s) for s in args.source) or args.models is not None
+            or args.workers is not None or args.scheduler is not None)
+
+
 def check_extras(args) -> None:
     """Before a command runs: the extras its arguments need (an explorer, a report, a batch
     or sweep on Dask, a plot)."""
     command = f"shadelab {args.command}"
     if args.command in ("explore", "report"):
         require_extra(args.command, command)
-    from .. import batch
-    if (args.command == "fit" and batch.wanted(args)) or getattr(args, "sweep", None):
+    if (args.command == "fit" and fit_is_batch(args)) or getattr(args, "sweep", None):
         require_extra("batch", f"{command} ({'--sweep' if args.command == 'render' else 'a batch'})")
     if getattr(args, "plot", None):
         require_extra("plot", f"{command} --plot")
