@@ -4,8 +4,11 @@ Latency from a parameter change (an <input> change event, as a released slider) 
 1. the redrawn incidence-plane slice (Plotly finished), target median < 100 ms;
 2. the new sphere image, 256 x 256, the fast 4-spp one and the refined 64-spp one,
    target median < 500 ms for the new image on 2 cores;
+3. a first page load (a new page: the HTML, Plotly.js, the model list and every view), to
+   the slice drawn, target median < 2 s;
 and the server's resident memory after 1000 updates (slice + sphere requests with a new
-value each), target: no growth over the RSS after the first 100.
+value each), target: no growth over the RSS after the first 100. The machine's load average
+is printed with the lines: the targets are for an idle machine.
 
 Each latency line also has a reference measured in the same run: the bare API request for
 the same view (httpx, no browser), so the ratio ours/API is the page's own overhead.
@@ -92,6 +95,30 @@ def browser_latencies(url: str, n: int):
     return out
 
 
+def page_loads(url: str, n: int):
+    """ms from a new page's navigation to Plotly.js ready, to its slice drawn and to every view
+    on screen drawn (each page in a new browser context, so nothing is cached: a first visit;
+    the browser's own start is not counted)."""
+    from playwright.sync_api import sync_playwright
+    plotly, first, whole = [], [], []
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=shutil.which("chromium"), args=["--no-sandbox"])
+        for _ in range(n):
+            page = browser.new_page(viewport={"width": 1400, "height": 1000})
+            page.set_default_timeout(120_000)
+            t = time.perf_counter()
+            page.goto(url)
+            page.wait_for_function("Number(document.querySelector('[data-testid=slice-plot]').dataset.version || 0) > 0")
+            first.append(1e3 * (time.perf_counter() - t))
+            page.wait_for_function("window.shadelabExplore && window.shadelabExplore.idle()")
+            whole.append(1e3 * (time.perf_counter() - t))
+            # The page marks the moment plotly.min.js has run (api.js), from its navigation.
+            plotly.append(page.evaluate("performance.getEntriesByName('plotly-ready')[0].startTime"))
+            page.close()
+        browser.close()
+    return plotly, first, whole
+
+
 def api_latencies(url: str, n: int):
     """The same requests without the browser: median ms of /api/slice and /api/sphere."""
     import httpx
@@ -128,7 +155,9 @@ def main():
     bench = Bench("explore", __doc__, quick_help="10 browser changes and 200 updates instead of 30 and 1000")
     n, updates = (10, 200) if bench.quick else (30, 1000)
     proc, url = start_server()
+    load_before = os.getloadavg()
     try:
+        plotly, loads, loads_all = page_loads(url, 3 if bench.quick else 5)
         lat = browser_latencies(url, n)
         api_slice, api_sphere = api_latencies(url, n)
         warm, final = memory_growth(url, proc.pid, updates)
@@ -136,9 +165,16 @@ def main():
         proc.send_signal(signal.SIGINT)
         proc.wait(timeout=60)
     med = {k: statistics.median(v) for k, v in lat.items()}
+    load_after = os.getloadavg()
+    load = (f"load average (1, 5, 15 min) {load_before[0]:.1f} {load_before[1]:.1f} {load_before[2]:.1f} before, "
+            f"{load_after[0]:.1f} {load_after[1]:.1f} {load_after[2]:.1f} after, on {os.cpu_count()} cores")
+    print(f"-- {load}")
     print("-- against the explorer's latency targets (ratio = ours / target)")
     bench.line("slider -> slice redrawn, median ms", med["slice"], 100.0)
     bench.line("slider -> sphere 256^2 (4 spp), median ms", med["sphere"], 500.0)
+    bench.line("first page load -> slice drawn, median ms", statistics.median(loads), 2000.0)
+    bench.line("first page load -> views in sight drawn, median ms", statistics.median(loads_all), 2000.0)
+    bench.line("first page load -> Plotly.js ready (its own start), median ms", statistics.median(plotly), 2000.0)
     bench.line(f"server RSS after {updates} updates, MiB", final, warm,
                note=f"   (target: no growth over the RSS after 100: {warm:.1f} MiB)")
     print("-- against the bare API request in the same run (ratio = page overhead)")
@@ -149,7 +185,8 @@ def main():
     bench.write_summary(f"""# Explorer latency and memory
 
 `{bench.command}`: {n} changes of disney's `{PARAM}` in Chromium (each from an idle page),
-{updates} API updates for the memory line; server and browser on this machine's cores.
+{len(loads)} page loads, {updates} API updates for the memory line; server and browser on this
+machine's cores, shared with other work: {load}.
 
 {bench.raw_lines()}
 

@@ -8,7 +8,7 @@ export const $ = (id) => document.getElementById(id);
 export const plotlyReady = new Promise((resolve, reject) => {
   const script = document.createElement("script");
   script.src = "/vendor/plotly.min.js";
-  script.onload = () => resolve(window.Plotly);
+  script.onload = () => { performance.mark("plotly-ready"); resolve(window.Plotly); };     // bench_explore.py reads it
   script.onerror = () => reject(new Error("plotly.min.js did not load"));
   document.head.append(script);
 });
