@@ -441,6 +441,8 @@ def test_a_bad_value_marks_its_field_says_why_and_keeps_the_views(clean):
 
 def test_downloads_of_plots_sphere_and_material(page):
     page.use("phong")
+    # Plotly's own download button is back in every plot's mode bar.
+    assert page.page.locator("[data-testid=slice-plot] .modebar-btn[data-title^='Download plot']").count() == 1
     page.see("image-slice")
     for testid, name in (("download-slice-csv", "phong-slice.csv"), ("download-slice-png", "phong-slice.png"),
                          ("download-albedo-svg", "phong-albedo.svg"), ("download-image-slice-csv", "phong-image_slice.csv"),

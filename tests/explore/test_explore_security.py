@@ -349,3 +349,32 @@ def test_uploads_are_capped_in_number(server):
     assert f"at most {MAX_UPLOADS} uploaded files" in error
     assert len(uploads.kept) == MAX_UPLOADS
     assert_only_kept_files(server)
+
+
+VIEW_ENDPOINTS = [("/api/halfdiff", {"model": "phong", "n": 8}), ("/api/halfdiff/image", {"model": "phong", "n": 8}),
+                  ("/api/lobe", {"model": "phong", "n_theta": 4, "n_phi": 4, "scale": "log"}),
+                  ("/api/sphere", {"model": "phong", "width": 16, "spp": 1, "format": "exr"})]
+
+
+@pytest.mark.parametrize("path, body", VIEW_ENDPOINTS, ids=[p for p, _ in VIEW_ENDPOINTS])
+def test_the_view_endpoints_sit_behind_the_same_guards(server, path, body):
+    """The views added since (theta_h/theta_d, the image slice, the lobe's scales, EXR)
+    answer their own page, and refuse another origin, a foreign Host and text/plain."""
+    assert server.post(path, json=body).status_code == 200
+    assert "its own page" in one_line_error(server.post(path, json=body, headers={"Origin": "http://evil.example"}), 403)
+    one_line_error(server.post(path, json=body, headers={"Host": f"evil.example:{server.port}"}), 403)
+    r = server.post(path, content=json.dumps(body), headers={"Content-Type": "text/plain"})
+    assert "application/json" in one_line_error(r, 415)
+
+
+@pytest.mark.parametrize("path, body", [
+    ("/api/halfdiff/image", {"model": "phong", "n": 4096}),
+    ("/api/halfdiff", {"model": "phong", "n": 100_000}),
+    ("/api/lobe", {"model": "phong", "n_theta": 10_000, "n_phi": 10_000}),
+    ("/api/slice", {"model": "lafortune", "params": {"lobes": 2000}}),
+])
+def test_view_sizes_and_lobe_counts_are_bounded(server, path, body):
+    start = time.perf_counter()
+    r = server.post(path, json=body)
+    assert r.status_code in (400, 422) and "\n" not in r.json()["error"]
+    assert time.perf_counter() - start < 2
