@@ -2,15 +2,16 @@
 
     from shadelab.explore.widget import ExplorerWidget
     w = ExplorerWidget("disney", params={"roughness": 0.3}, theta_i=45)
-    w                                  # the cell shows the controls, the slice and the sphere
-    w.params = {"roughness": 0.1}      # or drag its sliders: the views and w.slice follow
-    w.slice["f"]                       # the plotted values, [[r, g, b], ...] per theta_o
+    w                                  # the cell shows the controls, a curve and the sphere
+    w.params = {"roughness": 0.1}      # or drag its sliders: the views and w.curve follow
+    w.view = "theta_h"                 # the curve: "slice" (theta_o), "theta_h" or "theta_d"
+    w.curve["f"]                       # the plotted values, [[r, g, b] or None, ...] per angle
 
 The widget calls the explorer's JSON API in process: one ``create_app()`` per Python process
 (the app's own worker thread, caches, checks and limits), reached through Starlette's
 TestClient at the app's own address, so a notebook gets exactly the numbers the page gets
 (and the API's one-line errors, in ``w.error``, the views kept as they were). The browser
-side (static/widget.js) draws the slice as SVG and shows the sphere's PNG; it needs no
+side (static/widget.js) draws the curve as SVG and shows the sphere's PNG; it needs no
 network and no Plotly. Needs the ``explore`` extra (anywidget).
 """
 from __future__ import annotations
@@ -56,8 +57,12 @@ def call(path: str, body: dict):
     return r
 
 
+VIEWS = ("slice", "theta_h", "theta_d")
+
+
 class ExplorerWidget(anywidget.AnyWidget):
-    """One material's incidence-plane slice and lit sphere, with its parameters as sliders."""
+    """One material's curve (the incidence-plane slice, or f against theta_h or theta_d) and
+    its lit sphere, with its parameters as sliders."""
 
     _esm = ESM
 
@@ -67,8 +72,10 @@ class ExplorerWidget(anywidget.AnyWidget):
     phi_i = traitlets.Float(0.0).tag(sync=True)
     cosine = traitlets.Bool(False).tag(sync=True)
     light = traitlets.Unicode("point").tag(sync=True)
+    view = traitlets.Enum(VIEWS, "slice").tag(sync=True)
+    theta_d = traitlets.Float(10.0).tag(sync=True)  # the theta_h curve's theta_d (phi_d = 90)
     controls = traitlets.List().tag(sync=True)      # the model's controls, from /api/models
-    slice = traitlets.Dict().tag(sync=True)         # the /api/slice answer
+    curve = traitlets.Dict().tag(sync=True)         # {view, x_deg, x_label, f, luminance}
     sphere = traitlets.Bytes(b"").tag(sync=True)    # the /api/sphere PNG
     error = traitlets.Unicode("").tag(sync=True)    # the API's one-line error, "" when none
 
@@ -79,7 +86,8 @@ class ExplorerWidget(anywidget.AnyWidget):
         self._describe()
         self.update()
         self.observe(self._on_model, names=["model"])
-        self.observe(lambda change: self.update(), names=["params", "theta_i", "phi_i", "cosine", "light"])
+        self.observe(lambda change: self.update(), names=["params", "theta_i", "phi_i", "cosine", "light",
+                                                           "view", "theta_d"])
 
     def add_source(self, path: str) -> str:
         """Upload a measured or fitted file (.bsdf, .binary, .json, .xml) as the page does;
@@ -105,8 +113,7 @@ class ExplorerWidget(anywidget.AnyWidget):
         """Recompute the views for the current state; an error keeps the last good views."""
         material = {"model": self.model, "params": dict(self.params)}
         try:
-            answer = call("/api/slice", {**material, "theta_i_deg": self.theta_i, "phi_i_deg": self.phi_i,
-                                         "n": 181, "cosine": self.cosine}).json()
+            curve = self._curve(material)
             png = call("/api/sphere", {**material, "width": self.sphere_width, "spp": self.sphere_spp,
                                        "light": self.light, "light_theta_deg": self.theta_i,
                                        "light_phi_deg": self.phi_i}).content
@@ -114,5 +121,18 @@ class ExplorerWidget(anywidget.AnyWidget):
             self.error = str(e)
             return
         self.error = ""
-        self.slice = answer
+        self.curve = curve
         self.sphere = png
+
+    def _curve(self, material):
+        """The view's API answer as {view, x_deg, x_label, f, luminance}."""
+        if self.view == "slice":
+            r = call("/api/slice", {**material, "theta_i_deg": self.theta_i, "phi_i_deg": self.phi_i,
+                                    "n": 181, "cosine": self.cosine}).json()
+            x, label = r["theta_o_deg"], "θo (degrees)"
+        else:
+            r = call("/api/halfdiff", {**material, "vary": self.view, "theta_d_deg": self.theta_d,
+                                       "theta_h_deg": 0.0, "phi_d_deg": 90.0, "n": 180,
+                                       "cosine": self.cosine}).json()
+            x, label = r["angle_deg"], ("θh" if self.view == "theta_h" else "θd") + " (degrees)"
+        return {"view": self.view, "x_deg": x, "x_label": label, "f": r["f"], "luminance": r["luminance"]}

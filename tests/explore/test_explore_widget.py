@@ -43,29 +43,42 @@ def mitsuba_slice(params, theta_i_deg, theta_o_deg):
 
 def test_the_widget_state_holds_the_plugins_slice_and_a_sphere(w):
     state = w.get_state()
-    assert {"model", "params", "theta_i", "controls", "slice", "sphere", "error"} <= set(state)
+    assert {"model", "params", "theta_i", "controls", "view", "curve", "sphere", "error"} <= set(state)
     assert state["model"] == "phong" and state["error"] == ""
     assert {c["name"] for c in w.controls} >= {"exponent", "diffuse_reflectance"}
-    expected = mitsuba_slice({"exponent": 40.0}, 35.0, w.slice["theta_o_deg"])
-    assert np.allclose(w.slice["f"], expected, rtol=1e-5, atol=1e-6)
+    assert w.curve["view"] == "slice"
+    expected = mitsuba_slice({"exponent": 40.0}, 35.0, w.curve["x_deg"])
+    assert np.allclose(w.curve["f"], expected, rtol=1e-5, atol=1e-6)
     assert w.sphere[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_a_change_redraws_and_a_bad_value_keeps_the_last_good_views(w):
-    before = w.slice
+    before = w.curve
     w.params = {"exponent": 200.0}
-    assert np.max(w.slice["f"]) > 2 * np.max(before["f"])
-    assert np.allclose(w.slice["f"], mitsuba_slice({"exponent": 200.0}, 35.0, w.slice["theta_o_deg"]),
+    assert np.max(w.curve["f"]) > 2 * np.max(before["f"])
+    assert np.allclose(w.curve["f"], mitsuba_slice({"exponent": 200.0}, 35.0, w.curve["x_deg"]),
                        rtol=1e-5, atol=1e-6)
-    good = w.slice
+    good = w.curve
     w.params = {"exponent": -5.0}
     assert "exponent" in w.error and "\n" not in w.error
-    assert w.slice == good
+    assert w.curve == good
     w.params = {"exponent": 40.0}
     assert w.error == ""
     w.model = "disney"
     assert {c["name"] for c in w.controls} >= {"roughness", "base_color"} and w.error == ""
     w.model = "phong"
+
+
+def test_the_theta_h_curve_is_the_apis_and_has_its_gaps(w):
+    from shadelab.explore.widget import call
+    w.view = "theta_h"
+    try:
+        assert w.curve["view"] == "theta_h" and w.curve["x_label"].startswith("θh")
+        api = call("/api/halfdiff", {"model": "phong", "params": w.params, "vary": "theta_h", "theta_d_deg": 10.0,
+                                     "phi_d_deg": 90.0, "n": 180}).json()
+        assert w.curve["f"] == api["f"] and w.curve["x_deg"] == api["angle_deg"]
+    finally:
+        w.view = "slice"
 
 
 def test_the_widgets_javascript_asset_exists_and_exports_render():
@@ -80,7 +93,8 @@ def test_the_widgets_javascript_draws_the_state_in_chromium(w):
     """widget.js's render() with a stand-in model (get / set / on / save_changes) holding the
     widget's state: the slice's three polylines, the sphere image, the sliders."""
     from playwright.sync_api import sync_playwright
-    state = {k: v for k, v in w.get_state().items() if k in ("model", "params", "theta_i", "controls", "slice", "error")}
+    state = {k: v for k, v in w.get_state().items() if k in ("model", "params", "theta_i", "controls", "view",
+                                                              "curve", "error")}
     source = open(explorer_widget.ESM, encoding="utf-8").read()
     page_script = f"""{source}
 const state = {json.dumps(state)};
@@ -97,13 +111,14 @@ window.rendered = true;"""
         page.on("pageerror", lambda e: errors.append(str(e)))
         page.set_content(f"<html><body><script type='module'>{page_script}</script></body></html>")
         page.wait_for_function("window.rendered === true")
-        lines = page.locator("[data-testid=widget-slice] polyline")
+        lines = page.locator("[data-testid=widget-curve] polyline")
         assert lines.count() == 3
-        assert len(lines.first.get_attribute("points").split()) == len(w.slice["theta_o_deg"])
+        assert len(lines.first.get_attribute("points").split()) == len(w.curve["x_deg"])
         page.wait_for_function("document.querySelector('[data-testid=widget-sphere]').naturalWidth === 48")
         sliders = page.locator("input[type=range]")
         assert sliders.count() >= 3                       # theta_i and phong's two reflectances
         sliders.first.evaluate("(el) => { el.value = 60; el.dispatchEvent(new Event('input')); }")
-        assert page.evaluate("window.sets") == ["theta_i"]
+        page.select_option("[data-testid=widget-view]", "theta_h")
+        assert page.evaluate("window.sets") == ["theta_i", "view"]
         assert errors == []
         browser.close()
