@@ -7,13 +7,15 @@ The estimate is a sum of the buffers a render holds at its peak, per pixel and p
 sample of one pass, with the sizes read off the code (no allocation is made to find out):
 
 - per pixel, every render (``PIXEL_BYTES``): Mitsuba's film block (colour + alpha + weight,
-  float32), the developed image tensor (up to 4 channels, float32), shadelab.render's
-  float64 accumulation and the float64 copy of the pass being added (4 channels each), and
-  the float32 image and bitmap copy written out. 5*4 + 4*4 + 2*4*8 + 2*4*4 = 132 bytes.
-- per sample of a pass: in llvm variants Mitsuba traces all width*height*spp samples of a
-  pass as one wavefront, but its path loops run as one megakernel that keeps each sample's
-  state in registers, so the peak does not grow with spp (measured: 2048x2048 at 1, 8 and 32
-  spp peak within 4 % of each other, tests/cli/test_hostile_cli.py measures it again). The
+  float32), the developed image tensor (up to 4 channels, float32), shadelab.render's two
+  float64 sums of the even and odd passes (the halves the error estimate compares) and the
+  float64 copy of the pass being added, the float64 mean image and one float64 temporary of
+  the variance estimate (4 channels each), and the float32 image and bitmap copy written out.
+  5*4 + 4*4 + 3*4*8 + 2*4*8 + 2*4*4 = 228 bytes (measured at 1024x1024 and 1 spp: 148).
+- per sample of a pass (``SAMPLE_BYTES``): Mitsuba's path loops run as one megakernel that
+  keeps each sample's state in registers, but the wavefront's sample indices and seeds are
+  arrays: about 8 bytes a sample (measured at 1024x1024: 16 spp, rendered as two passes of
+  8, peaked 70 MB above 1 spp; tests/cli/test_hostile_cli.py measures it again). The
   wavefront's size is bounded all the same: Dr.Jit indexes it with uint32, so a pass holds
   fewer than 2^32 samples, and a render with more is split into more passes.
 - deferred shading (shadelab.deferred) keeps every sample's G-buffer entry (position,
@@ -31,8 +33,8 @@ import math
 
 from .errors import ShadelabError
 
-PIXEL_BYTES = 5 * 4 + 4 * 4 + 2 * 4 * 8 + 2 * 4 * 4      # see the module docstring
-SAMPLE_BYTES = 0                    # megakernel: sample state lives in registers
+PIXEL_BYTES = 5 * 4 + 4 * 4 + 3 * 4 * 8 + 2 * 4 * 8 + 2 * 4 * 4      # see the module docstring
+SAMPLE_BYTES = 8                    # the wavefront's sample indices and seeds
 DEFERRED_SAMPLE_BYTES = 26 * 4 + 8 * 4                    # G-buffer entry + ray, float32
 DEFERRED_PIXEL_BYTES = PIXEL_BYTES + 24 * 4 + 12 * 4      # numpy layers + picture copies
 BASE_BYTES = 128 * 2**20
@@ -111,11 +113,11 @@ def passes_that_fit(width: int, height: int, spp: int, pass_spp: int = 16,
     if need <= free:
         raise ShadelabError(f"{what}: {pixels} pixels are more than the {MAX_WAVEFRONT} samples "
                             f"Dr.Jit can trace in one pass; use a smaller --res (about "
-                            f"{_fitting_resolution(width, height, PIXEL_BYTES, free)} fits)")
+                            f"{_fitting_resolution(width, height, PIXEL_BYTES + SAMPLE_BYTES, free)} fits)")
     raise ShadelabError(f"{what}: a {width}x{height} render needs about {format_bytes(need)} of memory "
                         f"(film, accumulation and output buffers) even at 1 sample per pixel per pass, "
                         f"more than the {format_bytes(free)} available; use a smaller --res (about "
-                        f"{_fitting_resolution(width, height, PIXEL_BYTES, free)} fits)")
+                        f"{_fitting_resolution(width, height, PIXEL_BYTES + SAMPLE_BYTES, free)} fits)")
 
 
 # An image fit (shadelab.fit.fit_image), measured: the process grows by 77-128 bytes per
