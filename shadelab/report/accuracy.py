@@ -37,7 +37,8 @@ def _cases(ctx, size):
         for label in BSDFS:
             shape.set_bsdf(mi.load_dict(bsdfs[label]))
             yield f"matpreview {label}", scene
-    for name in ctx.size((), SHIPPED):          # quick: matpreview only (the CI's +10 s)
+    # quick: matpreview only (the CI's +10 s), or one shipped scene where ../shared/data is absent
+    for name in ctx.size(() if scene is not None else SHIPPED[:1], SHIPPED):
         scene = scenes.load_scene(name)
         scenes.set_resolution(scene, *size)
         yield name, scene
