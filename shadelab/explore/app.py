@@ -163,7 +163,7 @@ class Explorer:
 from fastapi import Request  # noqa: E402
 
 from . import models, render  # noqa: E402
-from .bodies import Albedo, Difference, Material, Shading, Sphere  # noqa: E402
+from .bodies import Albedo, Difference, MaterialBody, Shading, Sphere  # noqa: E402
 from .view_routes import add_view_routes  # noqa: E402
 
 
@@ -319,7 +319,7 @@ def create_app(sources=(), variant: str | None = None, host: str = "127.0.0.1", 
         return png_response(await explorer.run(work, request=request))
 
     @app.post("/api/export")
-    async def export(req: Material, request: Request):
+    async def export(req: MaterialBody, request: Request):
         def work():
             material = explorer.material(req.model)
             return {"model": req.model, "xml": models.to_xml(material, models.check_values(material, req.params))}

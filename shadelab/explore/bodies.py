@@ -13,19 +13,19 @@ from . import models, render, views
 Light = Literal[render.LIGHTS]
 
 
-class Material(BaseModel):
+class MaterialBody(BaseModel):
     model: str
     params: dict[str, Any] = Field(default_factory=dict)
 
 
-class Slice(Material):
+class Slice(MaterialBody):
     theta_i_deg: float = Field(30.0, ge=0.0, le=90.0)
     phi_i_deg: float = Field(0.0, ge=-360.0, le=360.0)
     n: int = Field(256, ge=2, le=models.MAX_SLICE)
     cosine: bool = False
 
 
-class Lobe(Material):
+class Lobe(MaterialBody):
     theta_i_deg: float = Field(30.0, ge=0.0, le=90.0)
     phi_i_deg: float = Field(0.0, ge=-360.0, le=360.0)
     n_theta: int = Field(32, ge=2, le=models.MAX_LOBE)
@@ -34,7 +34,7 @@ class Lobe(Material):
     cosine: bool = False
 
 
-class HalfDiff(Material):
+class HalfDiff(MaterialBody):
     vary: Literal[views.HALF_DIFF_AXES] = "theta_h"
     theta_h_deg: float = Field(0.0, ge=0.0, le=90.0)
     theta_d_deg: float = Field(30.0, ge=0.0, le=90.0)
@@ -43,18 +43,18 @@ class HalfDiff(Material):
     cosine: bool = False
 
 
-class HalfDiffImage(Material):
+class HalfDiffImage(MaterialBody):
     phi_d_deg: float = Field(90.0, ge=-360.0, le=360.0)
     n: int = Field(64, ge=2, le=views.MAX_IMAGE_SLICE)
     cosine: bool = False
 
 
-class Albedo(Material):
+class Albedo(MaterialBody):
     n_theta: int = Field(46, ge=2, le=180)
     spp: int = Field(4096, ge=16, le=65536)
 
 
-class Sphere(Material):
+class Sphere(MaterialBody):
     """The lit sphere; light_theta_deg / light_phi_deg place the point or directional light
     about the view direction (render.light_direction; absent: the key light); exposure in
     stops; format png (sRGB, alpha off the sphere) or exr (linear float)."""
@@ -69,8 +69,8 @@ class Sphere(Material):
 
 
 class Difference(BaseModel):
-    a: Material
-    b: Material
+    a: MaterialBody
+    b: MaterialBody
     width: int = Field(256, ge=8, le=render.MAX_WIDTH)
     light: Light = "point"
     spp: int = Field(16, ge=1, le=render.MAX_SPP)
@@ -78,7 +78,7 @@ class Difference(BaseModel):
     light_phi_deg: float = Field(0.0, ge=-360.0, le=360.0)
 
 
-class Shading(Material):
+class Shading(MaterialBody):
     n: int = Field(5, ge=1, le=64)
     shading: Literal[render.SHADINGS] = "gouraud"
     width: int = Field(256, ge=8, le=render.MAX_WIDTH)

@@ -26,28 +26,15 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from shadelab.errors import ShadelabError
+from shadelab.plugins.builtin_params import builtin_declarations
 from shadelab.plugins.params import MEASURED, Param, declarations
 from shadelab.plugins.params import check_values as check_plugin_values
 from shadelab.scenes import bsdf_xml, xml_attr
 
-# Mitsuba 3.9.1's principled BSDF, as its documentation states it: every parameter in [0, 1],
-# a texture except ``specular`` (a float); ``eta`` is optional and replaces ``specular``, so
-# it gets no control.
-PRINCIPLED = tuple(
-    Param(name, "float" if name == "specular" else "texture", 0.0, 1.0, default, True, doc, ())
-    for name, default, doc in (
-        ("base_color", 0.5, "base colour (albedo or metal f0)"),
-        ("roughness", 0.5, "microfacet roughness (alpha = roughness^2)"),
-        ("metallic", 0.0, "metallic / dielectric blend"),
-        ("specular", 0.5, "dielectric f0 = 0.08 specular"),
-        ("spec_tint", 0.0, "tints the dielectric specular toward base_color"),
-        ("anisotropic", 0.0, "aspect of the GGX lobe"),
-        ("sheen", 0.0, "retro-reflective sheen at grazing angles"),
-        ("sheen_tint", 0.0, "tints the sheen toward base_color"),
-        ("clearcoat", 0.0, "weight of the clear-coat lobe"),
-        ("clearcoat_gloss", 0.0, "gloss of the clear-coat lobe"),
-        ("spec_trans", 0.0, "specular transmission weight"),
-        ("flatness", 0.0, "blend toward the flat (subsurface) diffuse")))
+# Mitsuba's principled BSDF, declared once with the other built-ins the fitter and the
+# explorer set (shadelab.plugins.builtin_params); ``eta`` is optional and replaces
+# ``specular``, so it gets no control.
+PRINCIPLED = builtin_declarations("principled")
 
 # Templated declarations ("lobe{i}_ks") are offered for this many repetitions; the API takes
 # the indices a fit uses too.
@@ -172,7 +159,7 @@ class Material:
         return len({m.group(1) for p in self.controls if (m := _LOBE_INDEX.match(p.name))})
 
     def describe(self) -> dict:
-        from shadelab.batch import MAX_LOBES
+        from shadelab.fit.models import MAX_LOBES
         out = {"name": self.name, "plugin": self.plugin,
                "params": [control(p, self.defaults.get(p.name)) for p in self.controls],
                "renders": self.plugin is not None or is_bsdf(self.fixed)}
@@ -263,7 +250,7 @@ def _load_source(path, display, exported):
 def check_lobes(params: dict, path: str) -> None:
     """Refuse a fit with more lobes than ``shadelab fit`` makes: every lobe is traced into
     each kernel, and 2000 of them kept the worker busy for minutes."""
-    from shadelab.batch import MAX_LOBES
+    from shadelab.fit.models import MAX_LOBES
     if not isinstance(params, dict):
         raise ShadelabError(f"{path}: the fit's params are not an object {{name: value}}; give "
                             "the file `shadelab fit --json` wrote")
@@ -308,7 +295,7 @@ def check_values(material: Material, given: dict | None) -> dict:
 
 
 def _lobe_controls(material, controls, lobes):
-    from shadelab.batch import MAX_LOBES
+    from shadelab.fit.models import MAX_LOBES
     if not material.templates:
         raise ShadelabError(f"{material.name} has no repeated lobes: 'lobes' is not one of its parameters")
     if isinstance(lobes, bool) or not isinstance(lobes, int) or not 1 <= lobes <= MAX_LOBES:

@@ -354,7 +354,7 @@ def test_materials_overlay_with_their_own_colours_and_values_export_them_and_a_p
 
 
 def test_every_lafortune_lobe_is_editable_lobes_come_and_go_and_an_albedo_above_one_is_noted(page):
-    from shadelab.batch import MAX_LOBES
+    from shadelab.fit.models import MAX_LOBES
     page.use("lafortune")
     assert page.page.locator("[data-testid=param-lobe0_exponent]").count() == 1
     before = page.slice_y()

@@ -219,7 +219,7 @@ def test_a_symlink_in_the_upload_folder_does_not_escape(server):
 # --- unbounded work ------------------------------------------------------------------------
 
 def test_a_fit_with_2000_lobes_is_refused_at_once(server, tmp_path):
-    from shadelab.batch import MAX_LOBES
+    from shadelab.fit.models import MAX_LOBES
     with open(FIT_JSON) as f:
         fit = json.load(f)
     lobe0 = {k[len("lobe0_"):]: v for k, v in fit["params"].items() if k.startswith("lobe0_")}

@@ -237,7 +237,7 @@ def test_lafortune_lobes_are_added_and_removed(client):
 
 @pytest.mark.parametrize("params", [{"lobes": 9}, {"lobes": 0}, {"lobes": 1.5}, {"lobes": 2, "lobe2_ks": 1.0}])
 def test_lobe_counts_beyond_the_cap_are_refused(client, params):
-    from shadelab.batch import MAX_LOBES
+    from shadelab.fit.models import MAX_LOBES
     r = client.post("/api/slice", json={"model": "lafortune", "params": params, "n": 8})
     assert r.status_code == 400 and "\n" not in r.json()["error"]
     assert str(MAX_LOBES) in r.json()["error"] or "lobe2_ks" in r.json()["error"]
