@@ -28,11 +28,13 @@ $(VENV)/.installed-test: $(VENV)/.installed
 demo: setup
 	$(BIN)/shadelab render
 
+# The suite runs on every core, a test file per worker (module fixtures: one browser, one
+# Dask cluster per file): 18 min on one core of these 2, about 13 on both.
 test: setup-test
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n auto --dist loadfile
 
 test-fast: setup-test
-	$(BIN)/python -m pytest -q -m "not slow"
+	$(BIN)/python -m pytest -q -n auto --dist loadfile -m "not slow"
 
 # Quick versions of every benchmark, written to out/bench/<topic> so that the committed
 # full-run results in benchmarks/results/ stay as measured. `make bench-full` replaces them.
