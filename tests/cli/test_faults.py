@@ -93,7 +93,7 @@ def _unwritable_folder(tmp_path) -> str:
     except OSError:
         return "/sys/kernel"
     os.remove("/sys/kernel/.shadelab-probe")
-    pytest.skip("running as root with a writable /sys: no folder here refuses root")
+    pytest.skip(reason="running as root with a writable /sys: no folder here refuses root")
 
 
 def test_an_unwritable_output_folder_is_one_line_naming_it(source, tmp_path, capsys, monkeypatch):

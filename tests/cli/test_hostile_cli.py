@@ -283,7 +283,7 @@ def _rgl(how):
     from checks.files import broken_rgl
     source = shared_path("rgl", "paper_white_rgb.bsdf")
     if source is None:
-        pytest.skip("../shared/data/rgl is absent (optional shared data)")
+        pytest.skip(reason="../shared/data/rgl is absent (optional shared data)")
     return LFS_TEXT if how == "lfs" else broken_rgl(open(source, "rb").read(), how)
 
 

@@ -44,7 +44,7 @@ def test_renders_as_mitsuba_does(name, path, variant_name, variant, tmp_path, ca
     try:
         *seeds, reference = _mitsuba(path, width, height, [(spp, 0), (spp, 1), (8 * spp, 7)])
     except Exception as e:                       # noqa: BLE001  (Mitsuba's own verdict)
-        pytest.skip(f"Mitsuba itself does not render {name} in {variant_name}: "
+        pytest.skip(reason=f"Mitsuba itself does not render {name} in {variant_name}: "
                     f"{scenes.mitsuba_message(e)[:200]}")
     out = tmp_path / name
     status = cli.main(["render", path, "--variant", variant_name, "--res", f"{width}x{height}",

@@ -141,7 +141,7 @@ def _source(fmt, tmp_path):
 def test_mutated_files_load_or_are_one_line(fmt, tmp_path):
     source = _source(fmt, tmp_path)
     if source is None:
-        pytest.skip(f"no {fmt} file in ../shared/data (optional shared data)")
+        pytest.skip(reason=f"no {fmt} file in ../shared/data (optional shared data)")
     folder = os.path.dirname(source) if fmt == "xml" else str(tmp_path)
     env = dict(os.environ, PYTHONPATH=os.path.join(REPOSITORY, "tests"), DRJIT_NUM_THREADS="2")
     seed = sum(map(ord, fmt))

@@ -295,7 +295,7 @@ def test_the_page_still_uploads_through_its_own_origin(server, tmp_path):
     import shutil
     executable = lambda: shutil.which("chromium") or shutil.which("chromium-browser")  # noqa: E731
     if executable() is None:
-        pytest.skip("no chromium: `make test` installs it as root (apt-get install -y chromium)")
+        pytest.skip(reason="no chromium: `make test` installs it as root (apt-get install -y chromium)")
     from playwright.sync_api import sync_playwright
     source = tmp_path / "from_page.json"
     shutil.copy(FIT_JSON, source)
