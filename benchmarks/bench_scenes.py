@@ -37,8 +37,7 @@ SPP = 16
 
 
 def film_size(path: str) -> tuple[int, int]:
-    import mitsuba as mi
-    scene = mi.load_file(path)
+    scene = scenes.load_scene(path)              # XML or a Python scene()
     w, h = scene.sensors()[0].film().crop_size()
     scale = min(1.0, MAX_SIDE / max(w, h))
     return max(1, round(w * scale)), max(1, round(h * scale))
@@ -48,7 +47,7 @@ def mitsuba_noise(path: str, variant: str, width: int, height: int, image: np.nd
     """(MAE of ``image``, max MAE of Mitsuba's seeds 0 and 1), both to Mitsuba at 8x spp."""
     import mitsuba as mi
     shadelab.set_variant(variant)
-    scene = mi.load_file(path)
+    scene = scenes.load_scene(path)
     scenes.set_resolution(scene, width, height)
     runs = [np.array(mi.render(scene, spp=spp, seed=seed), dtype=np.float64)[..., :3]
             for spp, seed in ((SPP, 0), (SPP, 1), (8 * SPP, 7))]

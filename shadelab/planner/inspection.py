@@ -146,7 +146,11 @@ def _probe(scene, indices, u, on_shapes: bool) -> list[bool]:
         si.wavelengths, _ = mi.sample_rgb_spectrum(mi.Float(u[4]))
     bsdf = dr.gather(mi.BSDFPtr, scene.shapes_dr().bsdf(), mi.UInt32(lanes))
     active = True if found is None else mi.Bool(found)
-    _, weight = bsdf.sample(mi.BSDFContext(), si, mi.Float(u[5]), mi.Point2f(u[4], u[5]), active)
+    # The second probe's lanes hold the few shapes found black: evaluated, its virtual call
+    # traces only their BSDFs, not every one of the scene again (a Python plugin's trace
+    # costs tens of milliseconds).
+    with dr.scoped_set_flag(dr.JitFlag.SymbolicCalls, found is None):
+        _, weight = bsdf.sample(mi.BSDFContext(), si, mi.Float(u[5]), mi.Point2f(u[4], u[5]), active)
     black = _weights_black(weight)             # (channels, lanes): lanes run last
     black = np.all(black.reshape(-1, len(lanes)), axis=0).reshape(len(indices), n)
     if found is None:
